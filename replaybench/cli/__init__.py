@@ -15,33 +15,59 @@ from replaybench.core.errors import ReplaybenchError
 
 __all__ = ["main", "cli"]
 
-# modules that each define ``register(group)``; one line per module
-COMMAND_MODULES = (
-    "replaybench.cli.store_cmds",
-    "replaybench.cli.score_cmds",
-    "replaybench.cli.demo_cmd",
-    "replaybench.cli.regress_cmds",
-    "replaybench.cli.run_cmds",
-    "replaybench.cli.service_cmds",
-    "replaybench.cli.synth_cmds",
-    "replaybench.cli.receive_cmds",
-    "replaybench.cli.impair_cmds",
-    "replaybench.cli.compare_cmds",
-    "replaybench.cli.foxglove_cmds",
-)
+# command name → the module whose ``register(group)`` defines it. Modules are imported only when
+# one of their commands runs (or for the full --help listing), so `replaybench inspect` does not
+# pay for numba, scipy and FastAPI. tests/cli/test_lazy_commands.py keeps this table in step.
+COMMANDS = {
+    "import-iq": "replaybench.cli.store_cmds",
+    "export-iq": "replaybench.cli.store_cmds",
+    "inspect": "replaybench.cli.store_cmds",
+    "recover": "replaybench.cli.store_cmds",
+    "synth": "replaybench.cli.synth_cmds",
+    "impair": "replaybench.cli.impair_cmds",
+    "analyze": "replaybench.cli.impair_cmds",
+    "receive": "replaybench.cli.receive_cmds",
+    "score": "replaybench.cli.score_cmds",
+    "run": "replaybench.cli.run_cmds",
+    "compare": "replaybench.cli.compare_cmds",
+    "export-foxglove": "replaybench.cli.foxglove_cmds",
+    "campaign": "replaybench.cli.service_cmds",
+    "serve": "replaybench.cli.service_cmds",
+    "token": "replaybench.cli.service_cmds",
+    "regress": "replaybench.cli.regress_cmds",
+    "demo": "replaybench.cli.demo_cmd",
+}
+COMMAND_MODULES = tuple(dict.fromkeys(COMMANDS.values()))
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _LazyGroup(click.Group):
+    """A click group that imports a command's module on first use."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._loaded: dict[str, click.Group] = {}
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        module = COMMANDS.get(cmd_name)
+        if module is None:
+            return None
+        if module not in self._loaded:
+            holder = click.Group()
+            importlib.import_module(module).register(holder)
+            self._loaded[module] = holder
+        return self._loaded[module].commands.get(cmd_name)
+
+
+@click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="replaybench")
 @click.option("-v", "--verbose", count=True, help="More log output (-v info, -vv debug).")
 def cli(verbose: int) -> None:
     """replaybench — GNSS record-and-replay test bench."""
     level = logging.WARNING - 10 * min(verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
-
-
-for _name in COMMAND_MODULES:
-    importlib.import_module(_name).register(cli)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -23,10 +23,10 @@ import numpy as np
 from replaybench.core.errors import ConfigError, InputFormatError, NotFoundError
 from replaybench.impair import ImpairmentSpec
 from replaybench.impair.analysis import analyze_block, compare_fidelity
-from replaybench.pipeline.impair import band_seed, impair_recording  # noqa: F401
+from replaybench.pipeline.impair import impair_recording
 from replaybench.store import open_recording
 
-__all__ = ["register", "impair_recording"]
+__all__ = ["register"]
 
 log = logging.getLogger(__name__)
 

@@ -11,13 +11,13 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from replaybench.core.errors import CorruptRecordingError, NotFoundError
+from replaybench.pipeline.atomic import write_text_atomic
 from replaybench.scoring.compare import compare_metrics
 from replaybench.scoring.metrics import ScoredEpochs
 
@@ -58,10 +58,7 @@ def write_scored_epochs(path: str | Path, epochs: ScoredEpochs) -> Path:
         e, r = epochs.enu_err_m[k], epochs.ref_ecef_m[k]
         w.writerow([f"{epochs.t_gps_s[k]:.6f}", f"{epochs.hpe_m[k]:.4f}", f"{e[0]:.4f}", f"{e[1]:.4f}",
                     f"{e[2]:.4f}", f"{r[0]:.4f}", f"{r[1]:.4f}", f"{r[2]:.4f}"])
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(buf.getvalue(), encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return write_text_atomic(path, buf.getvalue())
 
 
 def read_scored_epochs(path: str | Path) -> dict[str, np.ndarray]:

@@ -11,18 +11,18 @@ Result MCAP (profile ``replaybench-result``), JSON messages, ``log_time`` = GPS 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import json
 import logging
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
 
 from replaybench.core.errors import ConfigError, InputFormatError, NotFoundError
 from replaybench.gnss.rinex import parse_nav
 from replaybench.pipeline.result_writer import RESULT_TOPICS, ResultWriter
+from replaybench.pipeline.results import read_result_topic
 from replaybench.receiver.config import ReceiverConfig
 from replaybench.receiver.outputs import (
     FixCsvWriter,
@@ -35,7 +35,7 @@ from replaybench.receiver.outputs import (
 )
 from replaybench.receiver.registry import make_receiver
 from replaybench.receiver.scalar import ChannelStatus
-from replaybench.store import open_recording
+from replaybench.store import RecordingReader, open_recording
 
 __all__ = ["receive", "read_result_fix_records", "RESULT_TOPICS"]
 
@@ -76,14 +76,20 @@ def receive(
     rinex_obs=None,
     progress: Callable[[float], None] | None = None,
 ) -> dict:
-    """Run ``mode`` over ``recording`` and write ``out`` (+ optional CSV / NMEA / RINEX files).
+    """Run ``mode`` over ``recording`` (a path, or an open ``RecordingReader`` that stays open) and
+    write ``out`` (+ optional CSV / NMEA / RINEX files).
 
     ``progress`` is called with the signal seconds processed by each block. Returns the summary."""
     cfg = cfg or ReceiverConfig()
     if start_s < 0 or (duration_s is not None and duration_s <= 0):
         raise ConfigError(f"--start must be >= 0 and --duration > 0 (got {start_s}, {duration_s})")
-    rec = open_recording(recording)
-    with rec:
+    if isinstance(recording, RecordingReader):
+        rec, scope = recording, contextlib.nullcontext()
+        recording = recording.path
+    else:
+        rec = open_recording(recording)
+        scope = rec
+    with scope:
         if band not in rec.bands:
             raise NotFoundError(f"{recording} has no band {band!r} (bands: {', '.join(rec.bands)})")
         info = rec.bands[band]
@@ -181,9 +187,4 @@ def _emit(writer: ResultWriter, files: dict, ep) -> None:
 
 def read_result_fix_records(path) -> list[dict]:
     """The /rx/fix payloads of a result MCAP, in order."""
-    out = []
-    with open(path, "rb") as fh:
-        for _schema, channel, message in make_reader(fh).iter_messages(topics=["/rx/fix"]):
-            del channel
-            out.append(json.loads(message.data))
-    return out
+    return read_result_topic(path, "/rx/fix")

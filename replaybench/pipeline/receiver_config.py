@@ -6,6 +6,8 @@ overrides such as ``--set receiver.dll_bw_hz=0.05`` read naturally."""
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from replaybench.core.errors import ConfigError
 from replaybench.receiver.config import ReceiverConfig
 
@@ -14,6 +16,7 @@ __all__ = ["receiver_from_mapping"]
 _SECTIONS = ("acquisition", "tracking", "pvt")
 
 
+@lru_cache(maxsize=1)
 def _section_fields() -> dict[str, list[str]]:
     owners: dict[str, list[str]] = {}
     for section in _SECTIONS:

@@ -15,12 +15,19 @@ from replaybench.scoring.series import FixSeries
 __all__ = ["read_result_topic", "read_result_fixes", "read_result_channels", "read_result_metadata"]
 
 
-def read_result_topic(path, topic: str) -> list[dict]:
-    """JSON payloads of one topic of a result MCAP, in log-time order."""
+def read_result_topic(path, topic: str, *, required: bool = False) -> list[dict]:
+    """JSON payloads of one topic of a result MCAP, in log-time order. With ``required``, a file
+    whose summary lists no channel on ``topic`` (e.g. a recording given by mistake) is an error."""
     out = []
     try:
         with open(path, "rb") as fh:
-            for _schema, _channel, message in make_reader(fh).iter_messages(topics=[topic]):
+            reader = make_reader(fh)
+            if required:
+                summary = reader.get_summary()
+                if summary is not None and not any(ch.topic == topic for ch in summary.channels.values()):
+                    raise NotFoundError(f"{path} has no {topic} topic: it is not a result MCAP (give a "
+                                        "run's result.mcap, a fixes CSV or an NMEA log)")
+            for _schema, _channel, message in reader.iter_messages(topics=[topic]):
                 out.append(json.loads(message.data))
     except (McapError, ValueError, EOFError, OSError) as exc:
         raise CorruptRecordingError(f"{path} is not a readable result MCAP ({exc})") from None
@@ -43,23 +50,11 @@ def _vec(v) -> list[float]:
     return [np.nan if x is None else float(x) for x in (v or [None] * 3)]
 
 
-def _has_topic(path, topic: str) -> bool:
-    try:
-        with open(path, "rb") as fh:
-            summary = make_reader(fh).get_summary()
-    except (McapError, ValueError, EOFError, OSError) as exc:
-        raise CorruptRecordingError(f"{path} is not a readable result MCAP ({exc})") from None
-    return summary is None or any(ch.topic == topic for ch in summary.channels.values())
-
-
 def read_result_fixes(path) -> FixSeries:
     """/rx/fix → FixSeries (invalid epochs kept as invalid: they count against availability).
 
     A file without a /rx/fix channel (e.g. a recording given by mistake) is an error."""
-    if not _has_topic(path, "/rx/fix"):
-        raise NotFoundError(f"{path} has no /rx/fix topic: it is not a result MCAP (give a run's "
-                            "result.mcap, a fixes CSV or an NMEA log)")
-    recs = read_result_topic(path, "/rx/fix")
+    recs = read_result_topic(path, "/rx/fix", required=True)
     if not recs:
         return FixSeries.from_arrays(np.zeros(0), np.zeros((0, 3)))
     t = np.array([r["t_gps_s"] for r in recs], dtype=float)

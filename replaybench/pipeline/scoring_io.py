@@ -13,17 +13,15 @@ from replaybench.core.gpstime import NS_PER_S
 from replaybench.core.trajfile import parse_static_position, read_trajectory
 from replaybench.scoring.fixfile import read_fixes_text
 from replaybench.scoring.series import FixSeries, ReferenceSeries
+from replaybench.store.mcapio import MAGIC
 
 __all__ = ["is_mcap", "reference_from_rows", "load_reference", "load_fixes"]
-
-MCAP_MAGIC = b"\x89MCAP0\r\n"
-
 
 def is_mcap(path: str | Path) -> bool:
     """True when the file starts with the MCAP magic bytes."""
     try:
         with open(path, "rb") as fh:
-            return fh.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+            return fh.read(len(MAGIC)) == MAGIC
     except OSError as exc:
         raise InputFormatError(f"cannot read {path}: {exc.strerror}") from None
 

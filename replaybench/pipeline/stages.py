@@ -74,20 +74,20 @@ def receive_stage(
 
     with open_recording(rec) as r:
         total = r.duration_s("L1") if "L1" in r.bands else 0.0
-    if duration_s is not None:
-        total = min(total, duration_s)
-    done = [0.0]
+        if duration_s is not None:
+            total = min(total, duration_s)
+        done = [0.0]
 
-    def step(seconds: float) -> None:
-        done[0] += seconds
-        report(done[0] / total if total else 1.0)
+        def step(seconds: float) -> None:
+            done[0] += seconds
+            report(done[0] / total if total else 1.0)
 
-    if mode == "gnss-sdr":
-        from replaybench.pipeline.external import gnss_sdr_options, run_gnss_sdr
+        if mode != "gnss-sdr":
+            return receive(r, out, mode=mode, cfg=cfg, duration_s=duration_s, progress=step)
+    from replaybench.pipeline.external import gnss_sdr_options, run_gnss_sdr
 
-        opts = gnss_sdr_options(external)
-        return run_gnss_sdr(rec, out, cfg=cfg, options=opts, duration_s=duration_s, progress=step)
-    return receive(rec, out, mode=mode, cfg=cfg, duration_s=duration_s, progress=step)
+    opts = gnss_sdr_options(external)
+    return run_gnss_sdr(rec, out, cfg=cfg, options=opts, duration_s=duration_s, progress=step)
 
 
 def impairment_windows(

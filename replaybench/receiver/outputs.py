@@ -9,6 +9,7 @@ between '$' and '*', two hex digits. RINEX 3.04 (IGS/RTCM, 2018) ยง5.1 header, ย
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import TextIO
 
 import numpy as np
@@ -53,9 +54,17 @@ FIX_CSV_COLUMNS = (
 
 
 def _geodetic(fix: Fix) -> tuple[float, float, float]:
-    if not np.all(np.isfinite(fix.ecef_m)):
+    x, y, z = (float(v) for v in fix.ecef_m)
+    return _geodetic_xyz(x, y, z)
+
+
+@lru_cache(maxsize=16)
+def _geodetic_xyz(x: float, y: float, z: float) -> tuple[float, float, float]:
+    """Geodetic coordinates of one position; cached because one fix feeds up to five writers
+    (CSV, GGA, RMC, the result record and the Foxglove LocationFix) in the same epoch."""
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         return math.nan, math.nan, math.nan
-    lat, lon, h = ecef_to_geodetic(fix.ecef_m)
+    lat, lon, h = ecef_to_geodetic(np.array([x, y, z]))
     return float(lat), float(lon), float(h)
 
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from replaybench.core.frames import ecef_to_geodetic
 
-__all__ = ["enu_errors"]
+__all__ = ["enu_errors", "rotate_to_enu"]
 
 
 def enu_errors(est_ecef: np.ndarray, ref_ecef: np.ndarray) -> np.ndarray:

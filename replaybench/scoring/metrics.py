@@ -10,8 +10,9 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from replaybench.core.errors import ConfigError
+from replaybench.core.frames import ecef_to_geodetic
 from replaybench.scoring.align import interpolate_reference
-from replaybench.scoring.enu_errors import enu_errors
+from replaybench.scoring.enu_errors import rotate_to_enu
 from replaybench.scoring.series import FixSeries, ReferenceSeries, clean_fixes
 
 __all__ = ["ScoreConfig", "Metrics", "ScoredEpochs", "score", "service_class", "SERVICE_CLASS_LIMITS_M",
@@ -167,8 +168,9 @@ def score(fixes: FixSeries, ref: ReferenceSeries, cfg: ScoreConfig | None = None
         messages.append(f"{n_unmatched} valid epochs have no reference within {cfg.tolerance_s} s "
                         "and are not scored")
     est = fixes.ecef_m[in_win][use]
-    err = enu_errors(est, ref_pos[use])
-    vel_err = enu_errors(ref_pos[use] + (fixes.vel_ecef_mps[in_win][use] - ref_vel[use]), ref_pos[use])
+    ref_geo = ecef_to_geodetic(ref_pos[use]) if est.size else np.zeros((0, 3))
+    err = rotate_to_enu(est - ref_pos[use], ref_geo[:, 0], ref_geo[:, 1])
+    vel_err = rotate_to_enu(fixes.vel_ecef_mps[in_win][use] - ref_vel[use], ref_geo[:, 0], ref_geo[:, 1])
     hpe = np.hypot(err[:, 0], err[:, 1])
     e3d = np.linalg.norm(err, axis=1)
     n_expected = _expected(window, rate)

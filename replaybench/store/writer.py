@@ -334,11 +334,6 @@ class RecordingWriter:
         if self._closed:
             raise ConfigError(f"recording {self.path} is already closed")
 
-    @property
-    def samples_written(self) -> dict[str, int]:
-        """Samples per band so far (complete blocks plus the pending partial block)."""
-        return {b: st.n_samples + st.fmt.nsamples(len(st.pending)) for b, st in self._bands.items()}
-
 
 def _json_default(obj):
     if isinstance(obj, np.generic):

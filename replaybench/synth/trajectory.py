@@ -87,8 +87,8 @@ class Trajectory(ABC):
     def state(self, t_gps_s) -> TrajectoryState:
         t = np.atleast_1d(np.asarray(t_gps_s, dtype=float))
         pos, vel, acc, fwd = self._kinematics(self._rel(t))
-        c_b_e = _body_dcm(pos, fwd, acc, self.roll_gain_rad_per_mps2)
         lat, lon = _lat_lon_rad(pos)
+        c_b_e = _body_dcm(pos, fwd, acc, self.roll_gain_rad_per_mps2, lat_lon_rad=(lat, lon))
         c_b_n = np.swapaxes(ned_to_ecef_dcm(lat, lon), -1, -2) @ c_b_e
         return TrajectoryState(t, pos, vel, acc, c_b_e, dcm_to_euler(c_b_n))
 
@@ -106,10 +106,12 @@ def _lat_lon_rad(pos_ecef_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.radians(lla[..., 0]), np.radians(lla[..., 1])
 
 
-def _body_dcm(pos: np.ndarray, fwd: np.ndarray, acc: np.ndarray, roll_gain: float) -> np.ndarray:
+def _body_dcm(pos: np.ndarray, fwd: np.ndarray, acc: np.ndarray, roll_gain: float,
+              lat_lon_rad: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Car-like body axes: x = forward, y = right and level, z = x × y (down-ish); with a roll
-    gain the body then rolls about x by φ = −gain · (a · y), outward in a turn."""
-    lat, lon = _lat_lon_rad(pos)
+    gain the body then rolls about x by φ = −gain · (a · y), outward in a turn. ``lat_lon_rad``
+    is the geodetic position of ``pos`` when the caller has it already."""
+    lat, lon = lat_lon_rad if lat_lon_rad is not None else _lat_lon_rad(pos)
     down = ned_to_ecef_dcm(lat, lon)[..., :, 2]
     x = fwd / np.linalg.norm(fwd, axis=-1, keepdims=True)
     y = np.cross(down, x)

@@ -58,6 +58,7 @@ def plan_satellites(nav: NavData, t0_gps_s: float, duration_s: float, trajectory
     wanted = sorted({e.prn for e in nav.gps}) if prns is None else sorted(set(prns))
     t = t0_gps_s + np.append(np.arange(0.0, duration_s, _PLAN_STEP_S), duration_s)
     rx, _ = trajectory.position_velocity_ecef(t)
+    rx_enu = [rot_ecef_to_enu(*ecef_to_geodetic(r)[:2]) for r in rx]  # one rotation per plan time
     out = []
     for prn in wanted:
         if prn in exclude:
@@ -70,15 +71,14 @@ def plan_satellites(nav: NavData, t0_gps_s: float, duration_s: float, trajectory
                                   "scenario time in the nav file") from None
             continue
         pos, _ = sat_pos_vel(eph, t - 0.075)
-        el = np.array([_elevation(p, r) for p, r in zip(pos, rx, strict=True)])
+        el = np.array([_elevation(p, r, rot) for p, r, rot in zip(pos, rx, rx_enu, strict=True)])
         if prns is not None or np.any(el >= np.radians(mask_deg)):
             out.append(eph)
     return out
 
 
-def _elevation(sat: np.ndarray, rx: np.ndarray) -> float:
-    lat, lon, _ = ecef_to_geodetic(rx)
-    enu = rot_ecef_to_enu(lat, lon) @ (sat - rx)
+def _elevation(sat: np.ndarray, rx: np.ndarray, rx_ecef_to_enu: np.ndarray) -> float:
+    enu = rx_ecef_to_enu @ (sat - rx)
     return float(np.arcsin(enu[2] / np.linalg.norm(enu)))
 
 
