@@ -283,33 +283,31 @@ def _full_week(week_field: float, t_ref_gps_s: float) -> int:
     return week
 
 
-def _gps_from_values(prn: int, t_toc_gps_s: float, v: list[float]) -> GpsEphemeris:
-    """Map the 29 RINEX LNAV fields (RINEX 3.04 Table A4) onto a GpsEphemeris."""
+# RINEX 3.04 broadcast-orbit fields shared by GPS LNAV (Table A4) and Galileo (Table A8): clock
+# (v[0:3]), orbit (v[4:20] but v[11] = toe), week v[21]; v[3], v[20] and v[22:] differ per system.
+_ORBIT_FIELDS = {4: "crs_m", 5: "delta_n_radps", 6: "m0_rad", 7: "cuc_rad", 8: "e", 9: "cus_rad",
+                 10: "sqrt_a_sqrtm", 12: "cic_rad", 13: "omega0_rad", 14: "cis_rad", 15: "i0_rad",
+                 16: "crc_m", 17: "omega_rad", 18: "omega_dot_radps", 19: "idot_radps"}
+
+
+def _common_fields(prn: int, t_toc_gps_s: float, v: list[float]) -> dict:
     week = _full_week(v[21], t_toc_gps_s)
     toe = v[11]
     t_toe = gps_seconds_near(week, toe, t_toc_gps_s)
-    return GpsEphemeris(
-        prn=prn, toc_s=t_toc_gps_s % SECONDS_PER_WEEK, af0_s=v[0], af1_sps=v[1], af2_sps2=v[2],
-        iode=int(v[3]), crs_m=v[4], delta_n_radps=v[5], m0_rad=v[6], cuc_rad=v[7], e=v[8],
-        cus_rad=v[9], sqrt_a_sqrtm=v[10], toe_s=toe, cic_rad=v[12], omega0_rad=v[13], cis_rad=v[14],
-        i0_rad=v[15], crc_m=v[16], omega_rad=v[17], omega_dot_radps=v[18], idot_radps=v[19],
-        l2_codes=int(v[20]), week=int(t_toe // SECONDS_PER_WEEK), l2p_flag=int(v[22]), ura_m=v[23],
-        health=int(v[24]), tgd_s=v[25], iodc=int(v[26]), tow_tx_s=v[27], fit_interval_h=v[28],
-        t_toe_gps_s=t_toe, t_toc_gps_s=t_toc_gps_s,
-    )
+    fields = {name: v[i] for i, name in _ORBIT_FIELDS.items()}
+    return dict(fields, prn=prn, toc_s=t_toc_gps_s % SECONDS_PER_WEEK, af0_s=v[0], af1_sps=v[1],
+                af2_sps2=v[2], toe_s=toe, week=int(t_toe // SECONDS_PER_WEEK), health=int(v[24]),
+                tow_tx_s=v[27], t_toe_gps_s=t_toe, t_toc_gps_s=t_toc_gps_s)
+
+
+def _gps_from_values(prn: int, t_toc_gps_s: float, v: list[float]) -> GpsEphemeris:
+    """Map the 29 RINEX LNAV fields (RINEX 3.04 Table A4) onto a GpsEphemeris."""
+    return GpsEphemeris(**_common_fields(prn, t_toc_gps_s, v), iode=int(v[3]), l2_codes=int(v[20]),
+                        l2p_flag=int(v[22]), ura_m=v[23], tgd_s=v[25], iodc=int(v[26]),
+                        fit_interval_h=v[28])
 
 
 def _gal_from_values(prn: int, t_toc_gps_s: float, v: list[float]) -> GalEphemeris:
     """Map the RINEX 3 Galileo fields (RINEX 3.04 Table A8) onto a GalEphemeris."""
-    week = _full_week(v[21], t_toc_gps_s)
-    toe = v[11]
-    t_toe = gps_seconds_near(week, toe, t_toc_gps_s)
-    return GalEphemeris(
-        prn=prn, toc_s=t_toc_gps_s % SECONDS_PER_WEEK, af0_s=v[0], af1_sps=v[1], af2_sps2=v[2],
-        iodnav=int(v[3]), crs_m=v[4], delta_n_radps=v[5], m0_rad=v[6], cuc_rad=v[7], e=v[8],
-        cus_rad=v[9], sqrt_a_sqrtm=v[10], toe_s=toe, cic_rad=v[12], omega0_rad=v[13], cis_rad=v[14],
-        i0_rad=v[15], crc_m=v[16], omega_rad=v[17], omega_dot_radps=v[18], idot_radps=v[19],
-        data_sources=int(v[20]), week=int(t_toe // SECONDS_PER_WEEK), sisa_m=v[23], health=int(v[24]),
-        bgd_e5a_e1_s=v[25], bgd_e5b_e1_s=v[26], tow_tx_s=v[27], t_toe_gps_s=t_toe,
-        t_toc_gps_s=t_toc_gps_s,
-    )
+    return GalEphemeris(**_common_fields(prn, t_toc_gps_s, v), iodnav=int(v[3]), data_sources=int(v[20]),
+                        sisa_m=v[23], bgd_e5a_e1_s=v[25], bgd_e5b_e1_s=v[26])
