@@ -1,7 +1,10 @@
 """Service load bench (loopback only, bounded):
 
-1. 20 concurrent clients poll ``GET /api/v1/campaigns/{id}`` while a campaign runs; prints the
-   latency percentiles (p50/p95/p99/max) over every request.
+1. 20 concurrent clients (threads, each with its own keep-alive connection) poll
+   ``GET /api/v1/campaigns/{id}`` while a campaign runs; prints the request count and the latency
+   percentiles (p50/p95/p99/max) over every request. Two modes, each on a fresh campaign:
+   back to back (``--interval-s 0``: a client sends its next request as soon as it has the
+   answer) and realistic polling (``0.25``: 4 Hz per client).
 2. A 1 GB recording is uploaded through the resumable protocol in 8 MB chunks while the
    server's RSS is sampled every 50 ms; prints the peak RSS.
 
@@ -9,7 +12,8 @@ The server is ``replaybench serve`` in a subprocess on 127.0.0.1 with a temporar
 Until the pipeline lands, runs use the deterministic stand-in from tests/campaign (each run sleeps
 ``--run-s``), so the numbers measure the service, not the signal processing.
 
-    .venv/bin/python bench/service_load.py [--clients 20] [--runs 8] [--run-s 2] [--upload-mb 1024]
+    .venv/bin/python bench/service_load.py [--clients 20] [--runs 12] [--run-s 2] [--upload-mb 1024]
+        [--interval-s 0 0.25] [--no-access-log] [--database-url postgresql+psycopg://...]
 """
 
 from __future__ import annotations
@@ -48,7 +52,7 @@ def _rss_mb(pid: int) -> float:
 
 
 def start_server(
-    root: Path, port: int, run_s: float, access_log: bool = True
+    root: Path, port: int, run_s: float, access_log: bool = True, database_url: str | None = None
 ) -> tuple[subprocess.Popen, str]:
     scenarios = root / "scenarios"
     scenarios.mkdir()
@@ -65,6 +69,8 @@ def start_server(
         REPLAYBENCH_MAX_UPLOAD_BYTES=str(4 * 2**30),
         REPLAYBENCH_ACCESS_LOG=str(access_log).lower(),
     )
+    if database_url:
+        env["REPLAYBENCH_DATABASE_URL"] = database_url
     token = subprocess.run(
         [str(REPLAYBENCH), "token", "create", "--scope", "admin"],
         env=env,
@@ -85,11 +91,12 @@ def start_server(
     raise SystemExit("server did not start; see " + str(root / "server.log"))
 
 
-def poll_load(base: str, token: str, clients: int, runs: int, interval_s: float = 0.0) -> None:
+def poll_load(base: str, token: str, clients: int, runs: int, interval_s: float = 0.0, seed: int = 0) -> None:
     h = {"Authorization": f"Bearer {token}"}
     receivers = ["scalar", "tc", "tc-ms", "utc", "utc-ms", "gnss-sdr"][: max(1, min(6, runs))]
     body = {
         "name": "load",
+        "seed": seed,  # a new seed per mode: new run ids, so no run is reused from the previous mode
         "sources": [{"scenario": "bench"}],
         "receivers": receivers,
         "impairments": {"clean": []} if runs <= 6 else {"clean": [], "cw": [{"type": "cw", "jn_db": 20}]},
@@ -119,9 +126,11 @@ def poll_load(base: str, token: str, clients: int, runs: int, interval_s: float 
     lat = np.concatenate([np.asarray(x) for x in latencies]) * 1e3
     p50, p95, p99 = np.percentile(lat, [50, 95, 99])
     n_runs = len(receivers) * len(body["impairments"])
+    mode = "back to back" if not interval_s else f"every {interval_s:g} s"
     print(
-        f"status polling: {clients} clients, {lat.size} requests in {wall:.1f} s while a {n_runs}-run "
-        f"campaign ran: p50 {p50:.1f} ms, p95 {p95:.1f} ms, p99 {p99:.1f} ms, max {lat.max():.1f} ms"
+        f"status polling ({mode}): {clients} clients, {lat.size} requests in {wall:.1f} s "
+        f"while a {n_runs}-run campaign ran: p50 {p50:.1f} ms, p95 {p95:.1f} ms, p99 {p99:.1f} ms, "
+        f"max {lat.max():.1f} ms"
     )
 
 
@@ -181,18 +190,26 @@ def upload_rss(base: str, token: str, pid: int, path: Path) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clients", type=int, default=20)
-    ap.add_argument("--runs", type=int, default=8)
+    ap.add_argument("--runs", type=int, default=12)
     ap.add_argument("--run-s", type=float, default=2.0)
     ap.add_argument("--upload-mb", type=int, default=1024)
-    ap.add_argument("--interval-s", type=float, default=0.0, help="pause between a client's polls")
+    ap.add_argument(
+        "--interval-s",
+        type=float,
+        nargs="+",
+        default=[0.0, 0.25],
+        help="pause between a client's polls; one load phase per value",
+    )
     ap.add_argument("--no-access-log", action="store_true", help="serve without per-request log lines")
+    ap.add_argument("--database-url", help="an empty database for the server (default: SQLite in the root)")
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="rb-service-bench-"))
     port = _port()
-    proc, token = start_server(root, port, args.run_s, not args.no_access_log)
+    proc, token = start_server(root, port, args.run_s, not args.no_access_log, args.database_url)
     base = f"http://127.0.0.1:{port}/api/v1"
     try:
-        poll_load(base, token, args.clients, args.runs, args.interval_s)
+        for k, interval_s in enumerate(args.interval_s):
+            poll_load(base, token, args.clients, args.runs, interval_s, seed=k + 1)
         rec = root / "big.mcap"
         write_recording(rec, args.upload_mb)
         upload_rss(base, token, proc.pid, rec)

@@ -17,7 +17,14 @@ from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 
 from replaybench.campaign.planner import PlannedRun
-from replaybench.campaign.repository import Repository, campaign_runs, campaigns, runs
+from replaybench.campaign.repository import (
+    RUN_STATES,
+    TERMINAL_STATES,
+    Repository,
+    campaign_runs,
+    campaigns,
+    runs,
+)
 from replaybench.campaign.spec import CampaignSpec
 from replaybench.core.errors import ConfigError, NotFoundError
 
@@ -161,11 +168,17 @@ def campaign_state(cancelled: bool, counts: dict[str, int]) -> str:
 
 
 def campaign_status(repo: Repository, campaign_id: str, with_runs: bool = True) -> dict:
-    """State, progress fraction, counts per state and (optionally) every run's state."""
-    row = repo.get_campaign(campaign_id)
-    if row is None:
-        raise NotFoundError(f"campaign {campaign_id} does not exist")
-    counts, progress_sum = repo.campaign_counts(campaign_id)
+    """State, progress fraction, counts per state and (optionally) every run's state, all read
+    in one transaction (the counts always agree with the runs)."""
+    with repo.tx() as c:
+        row = repo.get_campaign(campaign_id, c)
+        if row is None:
+            raise NotFoundError(f"campaign {campaign_id} does not exist")
+        if with_runs:
+            members = repo.campaign_runs(campaign_id, c)
+            counts, progress_sum = _counts(members)
+        else:
+            counts, progress_sum = repo.campaign_counts(campaign_id, c)
     n = sum(counts.values())
     out = {
         "id": row["id"],
@@ -178,21 +191,33 @@ def campaign_status(repo: Repository, campaign_id: str, with_runs: bool = True) 
         "cancelled": row["cancelled"],
     }
     if with_runs:
-        out["runs"] = [
-            {
-                "run_id": r["run_id"],
-                "key": r["key"],
-                "axes": json.loads(r["axes_json"]),
-                "state": r["state"],
-                "progress": r["progress"],
-                "message": r["message"],
-                "attempt": r["attempt"],
-                "error": r["error"],
-                "metrics": json.loads(r["metrics_json"]) if r["metrics_json"] else None,
-            }
-            for r in repo.campaign_runs(campaign_id)
-        ]
+        out["runs"] = [_run_status(r) for r in members]
     return out
+
+
+def _counts(members: Sequence[dict]) -> tuple[dict[str, int], float]:
+    """Run counts per state and summed progress (a terminal run counts as 1), as
+    :meth:`Repository.campaign_counts` computes them in SQL."""
+    counts = {s: 0 for s in RUN_STATES}
+    progress = 0.0
+    for r in members:
+        counts[r["state"]] += 1
+        progress += 1.0 if r["state"] in TERMINAL_STATES else float(r["progress"] or 0.0)
+    return counts, progress
+
+
+def _run_status(r: dict) -> dict:
+    return {
+        "run_id": r["run_id"],
+        "key": r["key"],
+        "axes": json.loads(r["axes_json"]),
+        "state": r["state"],
+        "progress": r["progress"],
+        "message": r["message"],
+        "attempt": r["attempt"],
+        "error": r["error"],
+        "metrics": json.loads(r["metrics_json"]) if r["metrics_json"] else None,
+    }
 
 
 def cancel_campaign(repo: Repository, campaign_id: str) -> dict:

@@ -3,17 +3,25 @@ PostgreSQL by URL. Tables: runs, campaigns, campaign_runs, recordings, uploads, 
 
 Every state change of a run is one conditional UPDATE (``... WHERE state = 'running' AND
 attempt = :a``), so two engines, or an engine and a late worker, can never both complete a run;
-``completions`` counts the transitions to ``done`` and stays at 1."""
+``completions`` counts the transitions to ``done`` and stays at 1.
+
+Write transactions (``tx(write=True)``) run one at a time on both databases: SQLite takes its
+write lock at ``BEGIN IMMEDIATE``, PostgreSQL a transaction-scoped advisory lock, so a
+read-then-write (a submission checking which runs exist before inserting them) never races another
+writer. Reads never wait for writers (WAL; MVCC). Sizes are 64-bit (``BigInteger``)."""
 
 from __future__ import annotations
 
+import itertools
 import json
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
 from sqlalchemy import (
+    BigInteger,
     Boolean,
     Column,
     Float,
@@ -49,6 +57,7 @@ __all__ = [
     "TERMINAL_STATES",
 ]
 
+WRITE_LOCK_KEY = 0x7265706C6179  # pg_advisory_xact_lock key of write transactions ("replay")
 RUN_STATES = ("queued", "running", "done", "failed", "cancelled")
 TERMINAL_STATES = ("done", "failed", "cancelled")
 
@@ -101,7 +110,7 @@ recordings = Table(
     metadata,
     Column("id", String(32), primary_key=True),
     Column("name", String(300), nullable=False),
-    Column("size_bytes", Integer, nullable=False),
+    Column("size_bytes", BigInteger, nullable=False),  # 64 bits: PostgreSQL's INTEGER stops at 2 GiB
     Column("sha256", String(64)),
     Column("info_json", Text),
     Column("created_at", Float, nullable=False),
@@ -111,7 +120,7 @@ uploads = Table(
     metadata,
     Column("id", String(32), primary_key=True),
     Column("name", String(300), nullable=False),
-    Column("size_bytes", Integer, nullable=False),
+    Column("size_bytes", BigInteger, nullable=False),  # 64 bits: PostgreSQL's INTEGER stops at 2 GiB
     Column("sha256", String(64)),
     Column("state", String(16), nullable=False),  # open | complete | rejected
     Column("recording_id", String(32)),
@@ -156,6 +165,16 @@ def _sqlite_pragmas(engine: Engine) -> None:
         conn.exec_driver_sql("BEGIN IMMEDIATE" if conn.get_execution_options().get("rb_write") else "BEGIN")
 
 
+def _postgresql_write_lock(engine: Engine) -> None:
+    @event.listens_for(engine, "begin")
+    def _begin(conn) -> None:
+        # the same discipline as SQLite's BEGIN IMMEDIATE: write transactions run one at a time,
+        # so a read-then-write (submission's check-then-insert of runs) cannot race another writer
+        # (under READ COMMITTED both would insert and one would fail on the primary key)
+        if conn.get_execution_options().get("rb_write"):
+            conn.exec_driver_sql(f"SELECT pg_advisory_xact_lock({WRITE_LOCK_KEY})")
+
+
 def make_engine(url: str) -> Engine:
     """An engine for ``url`` (``sqlite:///path.db`` or ``postgresql+psycopg://...``)."""
     try:
@@ -163,7 +182,10 @@ def make_engine(url: str) -> Engine:
             engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
             _sqlite_pragmas(engine)
             return engine
-        return create_engine(url, pool_pre_ping=True)
+        engine = create_engine(url, pool_pre_ping=True)
+        if engine.dialect.name == "postgresql":
+            _postgresql_write_lock(engine)
+        return engine
     except (ArgumentError, ImportError) as exc:
         raise ConfigError(f"database URL {url!r} is not usable: {exc}") from None
 
@@ -174,6 +196,16 @@ class Repository:
     def __init__(self, url: str) -> None:
         self.url = url
         self.engine = make_engine(url)
+        self._generation = 0
+        self._writes = itertools.count(1)
+        self._gen_lock = threading.Lock()
+
+    @property
+    def generation(self) -> int:
+        """Bumped after every write transaction of this process commits: a cache of a read made
+        at generation g is current while the generation is still g (writers in other processes
+        are not seen; callers bound that staleness with a TTL)."""
+        return self._generation
 
     def create_schema(self) -> None:
         try:
@@ -192,6 +224,18 @@ class Repository:
                 conn = conn.execution_options(rb_write=True)
             with conn.begin():
                 yield conn
+        if write:
+            with self._gen_lock:
+                self._generation = next(self._writes)
+
+    @contextmanager
+    def _reading(self, c: Connection | None) -> Iterator[Connection]:
+        """``c`` when the caller has a transaction open, else a new read transaction."""
+        if c is not None:
+            yield c
+            return
+        with self.tx() as conn:
+            yield conn
 
     # -- runs --------------------------------------------------------------------------------------
     def get_run(self, run_id: str) -> dict | None:
@@ -234,8 +278,10 @@ class Repository:
             )
 
     # -- campaigns ---------------------------------------------------------------------------------
-    def get_campaign(self, campaign_id: str) -> dict | None:
-        return self.select_one(campaigns, id=campaign_id)
+    def get_campaign(self, campaign_id: str, c: Connection | None = None) -> dict | None:
+        with self._reading(c) as conn:
+            row = conn.execute(select(campaigns).where(campaigns.c.id == campaign_id)).mappings().first()
+        return dict(row) if row else None
 
     def campaign_by_key(self, key: str) -> dict | None:
         return self.select_one(campaigns, idempotency_key=key)
@@ -243,7 +289,7 @@ class Repository:
     def list_campaigns(self, limit: int = 100) -> list[dict]:
         return self.select_all(campaigns, limit=limit)
 
-    def campaign_runs(self, campaign_id: str) -> list[dict]:
+    def campaign_runs(self, campaign_id: str, c: Connection | None = None) -> list[dict]:
         """The campaign's runs in matrix order, each with its key and axes."""
         q = (
             select(campaign_runs.c.key, campaign_runs.c.axes_json, runs)
@@ -251,10 +297,10 @@ class Repository:
             .where(campaign_runs.c.campaign_id == campaign_id)
             .order_by(campaign_runs.c.position)
         )
-        with self.tx() as c:
-            return [dict(r) for r in c.execute(q).mappings()]
+        with self._reading(c) as conn:
+            return [dict(r) for r in conn.execute(q).mappings()]
 
-    def campaign_counts(self, campaign_id: str) -> tuple[dict[str, int], float]:
+    def campaign_counts(self, campaign_id: str, c: Connection | None = None) -> tuple[dict[str, int], float]:
         """Run counts per state and the summed progress of the campaign's runs."""
         q = (
             select(runs.c.state, func.count(), func.sum(runs.c.progress))
@@ -262,8 +308,8 @@ class Repository:
             .where(campaign_runs.c.campaign_id == campaign_id)
             .group_by(runs.c.state)
         )
-        with self.tx() as c:
-            rows = c.execute(q).all()
+        with self._reading(c) as conn:
+            rows = conn.execute(q).all()
         counts = {s: 0 for s in RUN_STATES}
         progress = 0.0
         for state, n, p in rows:

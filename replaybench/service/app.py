@@ -18,6 +18,7 @@ from replaybench.campaign.repository import Repository, tokens
 from replaybench.service.auth import create_token
 from replaybench.service.problems import BodyLimitMiddleware, install_error_handlers
 from replaybench.service.settings import Settings
+from replaybench.service.status_cache import StatusCache
 
 __all__ = ["create_app", "API_PREFIX"]
 
@@ -64,7 +65,7 @@ def _lifespan(settings: Settings):
         app.state.repo = repo
         app.state.active_uploads = set()
         app.state.token_cache = {}
-        app.state.status_cache = {}
+        app.state.status_cache = StatusCache(repo)
         engine = _engine(settings, repo) if settings.run_engine else None
         app.state.engine = engine
         if engine is not None:

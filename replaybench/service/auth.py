@@ -41,6 +41,8 @@ def create_token(repo: Repository, scope: str, name: str = "") -> tuple[str, str
     """A new token with ``scope``; returns (token id, secret). Only the hash is stored."""
     if scope not in SCOPES:
         raise ConfigError(f"scope {scope!r} is not one of {', '.join(SCOPES)}")
+    if len(name) > tokens.c.name.type.length or "\x00" in name:
+        raise ConfigError(f"token name must be at most {tokens.c.name.type.length} characters, without NUL")
     secret = TOKEN_PREFIX + secrets.token_urlsafe(32)
     token_id = secrets.token_hex(6)
     with repo.tx(write=True) as c:

@@ -10,6 +10,7 @@ import logging
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DataError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from replaybench.core.errors import (
@@ -81,6 +82,13 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: HTTPException):
         return problem(exc.status_code, str(exc.detail), headers=getattr(exc, "headers", None))
+
+    @app.exception_handler(DataError)
+    async def _unstorable(request: Request, exc: DataError):
+        # the database refused a value of the request (PostgreSQL: a NUL character in a text, a
+        # number out of its column's range): the client's data, not a server fault
+        log.warning("%s %s: database rejected a value: %s", request.method, request.url.path, exc.orig)
+        return problem(422, "a value of the request cannot be stored (e.g. a NUL character in a text)")
 
     @app.exception_handler(Exception)
     async def _bug(request: Request, exc: Exception):

@@ -62,8 +62,6 @@ def create_upload(
     if size_bytes > settings.max_upload_bytes:
         raise ConfigError(f"size_bytes {size_bytes} exceeds the limit of {settings.max_upload_bytes} bytes")
     upload_id = secrets.token_hex(8)
-    settings.uploads_dir.mkdir(parents=True, exist_ok=True)
-    part_path(settings, upload_id).touch()
     with repo.tx(write=True) as c:
         repo.insert(
             c,
@@ -75,6 +73,9 @@ def create_upload(
             state="open",
             created_at=time.time(),
         )
+    # after the row: a rejected insert leaves no file behind (a missing part file is offset 0)
+    settings.uploads_dir.mkdir(parents=True, exist_ok=True)
+    part_path(settings, upload_id).touch()
     return get_upload(settings, repo, upload_id)
 
 

@@ -14,16 +14,21 @@ os.environ["PYTHONPATH"] = os.pathsep.join(
 )
 
 
-@pytest.fixture()
-def service(tmp_path):
-    """(client, tokens by scope, settings)."""
+from pg_cluster import pg_url, postgres  # noqa: E402, F401 - fixtures
+
+
+@pytest.fixture(params=["sqlite", pytest.param("postgresql", marks=pytest.mark.slow)])
+def service(request, tmp_path):
+    """(client, tokens by scope, settings), on SQLite and on PostgreSQL (a throwaway cluster; the
+    second pass over every API and UI test is marked slow: ``-m 'not slow'`` leaves it out)."""
     from fastapi.testclient import TestClient
     from service_helpers import service_settings
 
     from replaybench.service.app import create_app
     from replaybench.service.auth import create_token
 
-    settings = service_settings(tmp_path)
+    over = {"database_url": request.getfixturevalue("pg_url")} if request.param == "postgresql" else {}
+    settings = service_settings(tmp_path, **over)
     app = create_app(settings)
     with TestClient(app) as client:
         toks = {s: create_token(app.state.repo, s, f"t-{s}")[1] for s in ("read", "run", "admin")}

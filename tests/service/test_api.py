@@ -44,9 +44,10 @@ def upload(client, token, data: bytes, name="rec.mcap", chunk=100_000, sha=True)
 
 
 def test_health_needs_no_token(service):
-    client, _, _ = service
+    client, _, settings = service
     r = client.get(f"{API}/health")
-    assert r.status_code == 200 and r.json()["status"] == "ok" and r.json()["database"] == "sqlite"
+    dialect = "postgresql" if settings.database_url else "sqlite"
+    assert r.status_code == 200 and r.json()["status"] == "ok" and r.json()["database"] == dialect
 
 
 @pytest.mark.parametrize(
@@ -213,6 +214,33 @@ def test_bad_requests_are_4xx(service):
     r = client.post(f"{API}/campaigns", json=big, headers=h)
     assert r.status_code == 413 and "larger than" in r.json()["detail"]
     assert client.delete(f"{API}/campaigns/{'a' * 16}", headers=h).status_code == 405
+
+
+def test_values_a_database_may_refuse_are_never_5xx(service):
+    """PostgreSQL refuses NUL characters in texts (SQLite stores them): either way a 2xx or a
+    422 with a message, never a 500; a refused upload leaves no file behind."""
+    client, toks, settings = service
+    h = auth(toks["admin"])
+    postgres = settings.database_url is not None
+    requests = [
+        ("/campaigns", {"name": "nul\x00name", "sources": [{"scenario": "open_sky"}]}),
+        ("/campaigns", {"name": "ok", "sources": [{"scenario": "open_sky", "name": "s\x00"}]}),
+        ("/recordings/uploads", {"name": "a\x00b.mcap", "size_bytes": 10}),
+    ]
+    for path, body in requests:
+        r = client.post(f"{API}{path}", json=body, headers=h)
+        if postgres:
+            assert r.status_code == 422 and "cannot be stored" in r.json()["detail"], (path, r.text)
+        else:
+            assert r.status_code == 201, (path, r.text)
+    r = client.post(f"{API}/tokens", json={"scope": "read", "name": "a\x00b"}, headers=h)
+    assert r.status_code == 422 and "without NUL" in r.json()["detail"]  # checked before any database
+    parts = sorted(p.name for p in settings.uploads_dir.iterdir())
+    assert len(parts) == (0 if postgres else 1)
+    size = 100 * 2**30  # beyond PostgreSQL's 32-bit INTEGER
+    r = client.post(f"{API}/recordings/uploads", json={"name": "big.mcap", "size_bytes": size}, headers=h)
+    assert r.status_code == 201, r.text
+    assert client.get(r.headers["Location"], headers=h).json()["size_bytes"] == size
 
 
 def test_upload_inspect_plots_download_range_delete(service, tmp_path):

@@ -1,5 +1,6 @@
 """kill -9 the server and its worker processes mid-campaign, restart it: the campaign completes,
-every run appears exactly once with complete results, and no partial result is ever reported."""
+every run appears exactly once with complete results, and no partial result is ever reported.
+On SQLite and on PostgreSQL (a throwaway cluster)."""
 
 import json
 import os
@@ -25,8 +26,8 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _env(tmp_path: Path, port: int) -> dict:
-    env = dict(os.environ)
+def _env(tmp_path: Path, port: int, database_url: str) -> dict:
+    env = dict(os.environ, REPLAYBENCH_DATABASE_URL=database_url)
     env.update(
         REPLAYBENCH_STORAGE=str(tmp_path / "storage"),
         REPLAYBENCH_RUN_FUNCTION=FAKE_RUN,
@@ -74,11 +75,18 @@ def _group_alive(pgid: int) -> bool:
         return False
 
 
+@pytest.fixture(params=["sqlite", "postgresql"])
+def database_url(request, tmp_path):
+    if request.param == "sqlite":
+        return f"sqlite:///{tmp_path / 'storage' / 'replaybench.db'}"
+    return request.getfixturevalue("pg_url")
+
+
 @pytest.mark.slow
-def test_server_killed_mid_campaign_recovers(tmp_path):
+def test_server_killed_mid_campaign_recovers(tmp_path, database_url):
     write_scenarios(tmp_path / "scenarios", sleep_s=1.5)
     port = _free_port()
-    env = _env(tmp_path, port)
+    env = _env(tmp_path, port, database_url)
     token = subprocess.run(
         [str(REPLAYBENCH), "token", "create", "--scope", "run", "--name", "crash"],
         env=env,
@@ -133,6 +141,6 @@ def test_server_killed_mid_campaign_recovers(tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGTERM)
             proc.wait(timeout=20)
-    repo = Repository(f"sqlite:///{tmp_path / 'storage' / 'replaybench.db'}")
+    repo = Repository(database_url)
     assert sorted(r["completions"] for r in repo.list_runs()) == [1] * 6
     repo.dispose()

@@ -14,9 +14,13 @@ DOCKER = Path(__file__).resolve().parents[2] / "docker"
 
 
 def _resolve(group: click.Command, argv: list[str]) -> tuple[click.Command, list[str]]:
+    """The (sub)command ``argv`` names, through click's lookup (the top group loads lazily)."""
     cmd, rest = group, list(argv)
-    while isinstance(cmd, click.Group) and rest and rest[0] in cmd.commands:
-        cmd, rest = cmd.commands[rest[0]], rest[1:]
+    while isinstance(cmd, click.Group) and rest:
+        sub = cmd.get_command(click.Context(cmd), rest[0])
+        if sub is None:
+            break
+        cmd, rest = sub, rest[1:]
     return cmd, rest
 
 
@@ -81,3 +85,19 @@ def test_dockerfile_warms_numba_and_runs_serve():
     cmd_line = next(line for line in text.splitlines() if line.startswith("CMD"))
     cmd, rest = _resolve(cli, yaml.safe_load(cmd_line[3:])[1:])
     _check_options(cmd, rest)
+
+
+def test_image_installs_the_drivers_compose_uses():
+    """The compose file runs PostgreSQL through psycopg and a Dask executor: the image installs both
+    extras, and they are real extras of pyproject.toml."""
+    import re
+    import tomllib
+
+    extras = tomllib.loads((DOCKER.parent / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    install = re.search(r"pip install '\.\[([a-z,]+)\]'", (DOCKER / "Dockerfile").read_text())
+    assert install, "the Dockerfile installs the package with its extras: pip install '.[...]'"
+    wanted = set(install.group(1).split(","))
+    assert wanted <= set(extras) and {"postgres", "dask"} <= wanted
+    assert any(d.startswith("psycopg") for d in extras["postgres"])
+    api = _services()["api"]
+    assert api["environment"]["REPLAYBENCH_DATABASE_URL"].startswith("postgresql+psycopg://")

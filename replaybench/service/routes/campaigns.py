@@ -23,8 +23,7 @@ __all__ = ["router"]
 
 router = APIRouter(prefix="/campaigns", tags=["campaigns"])
 IdempotencyKey = Annotated[str | None, Header(alias="Idempotency-Key", min_length=1, max_length=200)]
-SSE_MAX_S = 3600.0
-STATUS_CACHE_S = 0.25  # a progress stream ends after this long; clients reconnect
+SSE_MAX_S = 3600.0  # a progress stream ends after this long; clients reconnect
 
 
 @router.post(
@@ -55,23 +54,13 @@ def list_campaigns(repo: RepoDep, _: ReadUser) -> list[dict]:
     return [campaign_status(repo, c["id"], with_runs=False) for c in repo.list_campaigns()]
 
 
-def _status_bytes(repo, campaign_id: str) -> bytes:
-    return json.dumps(campaign_status(repo, campaign_id)).encode()
-
-
 @router.get("/{campaign_id}", response_class=Response, responses={200: {"content": {"application/json": {}}}})
-async def status(request: Request, campaign_id: Hex16, repo: RepoDep, _: ReadUser) -> Response:
-    """State, progress and every run; computed at most every ``STATUS_CACHE_S`` per campaign
-    (the engine updates progress every half second), so many pollers cost one query."""
-    cache = request.app.state.status_cache
-    hit = cache.get(campaign_id)
-    now = time.monotonic()
-    if hit is None or hit[1] <= now:
-        body = await run_in_threadpool(_status_bytes, repo, campaign_id)
-        if len(cache) > 1000:
-            cache.clear()
-        hit = cache[campaign_id] = (body, now + STATUS_CACHE_S)
-    return Response(hit[0], media_type="application/json")
+async def status(request: Request, campaign_id: Hex16, _: ReadUser) -> Response:
+    """State, progress and every run, from the in-memory snapshot of
+    :class:`~replaybench.service.status_cache.StatusCache` (current as of this process's last
+    write, at most ``STATUS_TTL_S`` behind other processes), so many pollers cost one read."""
+    body = await request.app.state.status_cache.get(campaign_id)
+    return Response(body, media_type="application/json")
 
 
 @router.get(

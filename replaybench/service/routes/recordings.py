@@ -72,6 +72,7 @@ def upload_status(upload_id: Hex16, settings: SettingsDep, repo: RepoDep, _: Run
 async def _append(request: Request, settings: Settings, row: dict, offset: int) -> int:
     path = svc.part_path(settings, row["id"])
     remaining = row["size_bytes"] - offset
+    path.touch(exist_ok=True)  # created with the row; recreated if the server died in between
     with open(path, "r+b") as f:
         f.seek(offset)
         async for chunk in request.stream():
