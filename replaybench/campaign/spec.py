@@ -33,6 +33,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from replaybench.core.errors import ConfigError
+from replaybench.core.validation import describe_validation_error
 
 __all__ = [
     "AXES",
@@ -186,14 +187,6 @@ class CampaignSpec(_Frozen):
         return [{"mode": r} if isinstance(r, str) else dict(r) for r in self.receivers]
 
 
-def _format_validation(exc: ValidationError) -> str:
-    parts = []
-    for err in exc.errors()[:5]:
-        loc = ".".join(str(p) for p in err["loc"]) or "(top level)"
-        parts.append(f"{loc}: {err['msg']}")
-    return "; ".join(parts)
-
-
 def campaign_from_mapping(data: Any, source: str = "campaign") -> CampaignSpec:
     """Validate a parsed mapping; raises ConfigError naming the field on any problem."""
     if not isinstance(data, dict):
@@ -203,7 +196,7 @@ def campaign_from_mapping(data: Any, source: str = "campaign") -> CampaignSpec:
     try:
         return CampaignSpec.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(f"{source}: {_format_validation(exc)}") from None
+        raise ConfigError(f"{source}: {describe_validation_error(exc, limit=5)}") from None
 
 
 def load_campaign(path: str | Path) -> CampaignSpec:

@@ -30,6 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from replaybench.core.errors import ConfigError, ExternalToolError, NotFoundError
 from replaybench.core.gpstime import NS_PER_S, gps_ns_to_utc
 from replaybench.core.records import Fix
+from replaybench.core.validation import describe_validation_error
 from replaybench.pipeline.result_writer import ResultWriter
 from replaybench.receiver.config import ReceiverConfig
 from replaybench.receiver.outputs import fix_record, location_fix_record
@@ -65,9 +66,7 @@ def gnss_sdr_options(data: dict | None) -> GnssSdrOptions:
     try:
         opts = GnssSdrOptions.model_validate(dict(data or {}))
     except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(p) for p in err["loc"])
-        raise ConfigError(f"receiver.gnss_sdr.{where}: {err['msg']}") from None
+        raise ConfigError(describe_validation_error(exc, "receiver.gnss_sdr", limit=1)) from None
     for key in opts.overrides:
         if not _KEY_RE.match(key):
             raise ConfigError(f"receiver.gnss_sdr.overrides: {key!r} is not a GNSS-SDR key (Block.parameter)")

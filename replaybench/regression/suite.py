@@ -22,6 +22,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from replaybench.core.errors import ConfigError, InputFormatError, NotFoundError
+from replaybench.core.validation import describe_validation_error
 from replaybench.pipeline.spec import RunSpec
 from replaybench.regression.guards import Guard
 
@@ -58,7 +59,8 @@ class RegressionCase(BaseModel):
                            impairments=self.impairments, receiver=self.receiver, score=self.score,
                            seed=self.seed, duration_s=self.duration_s, base_dir=base_dir)
         except ValidationError as exc:
-            raise ConfigError(f"regression case {self.name}: {_first_error(exc)}") from None
+            what = describe_validation_error(exc, limit=1)
+            raise ConfigError(f"regression case {self.name}: {what}") from None
 
 
 class Suite(BaseModel):
@@ -67,12 +69,6 @@ class Suite(BaseModel):
     name: str
     path: str
     cases: list[RegressionCase]
-
-
-def _first_error(exc: ValidationError) -> str:
-    err = exc.errors()[0]
-    loc = ".".join(str(p) for p in err["loc"]) or "case"
-    return f"{loc}: {err['msg']}"
 
 
 def _read_yaml(path: Path) -> Any:
@@ -96,7 +92,7 @@ def _case(data: Any, source: Path) -> RegressionCase:
     try:
         return RegressionCase(**data, source=str(source))
     except ValidationError as exc:
-        raise ConfigError(f"{source}: {_first_error(exc)}") from None
+        raise ConfigError(f"{source}: {describe_validation_error(exc, limit=1)}") from None
     except TypeError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 
@@ -146,4 +142,4 @@ def apply_overrides(spec: RunSpec, overrides: list[str]) -> RunSpec:
     try:
         return RunSpec(**data)
     except ValidationError as exc:
-        raise ConfigError(f"--set: {_first_error(exc)}") from None
+        raise ConfigError(f"--set: {describe_validation_error(exc, limit=1)}") from None

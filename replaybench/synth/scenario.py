@@ -29,6 +29,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from replaybench.core.constants import F_L1_HZ
 from replaybench.core.errors import ConfigError
 from replaybench.core.gpstime import parse_gps_time
+from replaybench.core.validation import describe_validation_error
 from replaybench.synth.clock import ClockConfig
 from replaybench.synth.environment import EnvironmentConfig, OpenSkyConfig
 from replaybench.synth.sensors import SensorsConfig
@@ -177,10 +178,6 @@ class Scenario(_Frozen):
         return p if p.is_absolute() else Path(base_dir) / p
 
 
-def _field_name(loc: tuple) -> str:
-    return ".".join(str(x) for x in loc if not (isinstance(x, str) and x in _UNION_TAGS))
-
-
 _UNION_TAGS = {"static", "waypoints", "kart-loop", "urban-grid", "open-sky", "mask", "urban-canyon"}
 
 
@@ -199,10 +196,7 @@ def parse_scenario(data: dict, source: str = "<scenario>", *, duration_s: float 
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        errs = exc.errors()
-        parts = [f"field '{_field_name(e['loc'])}': {e['msg']}" for e in errs[:3]]
-        more = f" (+{len(errs) - 3} more)" if len(errs) > 3 else ""
-        raise ConfigError(f"{source}: " + "; ".join(parts) + more) from None
+        raise ConfigError(f"{source}: {describe_validation_error(exc, skip=_UNION_TAGS)}") from None
 
 
 def load_scenario(path, *, duration_s: float | None = None, seed: int | None = None) -> tuple[Scenario, str]:
