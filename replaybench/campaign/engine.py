@@ -64,7 +64,6 @@ class EngineConfig:
 class _Inflight:
     future: cf.Future
     attempt: int
-    started: float
 
 
 class JobEngine:
@@ -325,4 +324,4 @@ class JobEngine:
                 self._handle = None
                 self._lost(run_id, attempt, f"could not submit: {exc}")
                 continue
-            self._inflight[run_id] = _Inflight(future, attempt, time.time())
+            self._inflight[run_id] = _Inflight(future, attempt)

@@ -8,7 +8,7 @@ import yaml
 
 from replaybench.core.errors import ConfigError, NotFoundError
 
-__all__ = ["list_scenarios", "get_scenario", "list_campaign_examples", "safe_name"]
+__all__ = ["list_scenarios", "get_scenario", "safe_name"]
 
 
 def safe_name(name: str) -> str:
@@ -44,8 +44,3 @@ def get_scenario(scenarios_dir: Path, name: str) -> dict:
         raise NotFoundError(f"no built-in scenario {name!r}")
     data = yaml.safe_load(path.read_text(encoding="utf-8"))
     return {"name": path.stem, "file": path.name, "scenario": data}
-
-
-def list_campaign_examples(scenarios_dir: Path) -> list[dict]:
-    d = scenarios_dir / "campaigns"
-    return [_summary(p) for p in sorted(d.glob("*.yaml"))] if d.is_dir() else []

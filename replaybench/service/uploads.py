@@ -28,7 +28,6 @@ from replaybench.core.errors import ConfigError, NotFoundError, ReplaybenchError
 from replaybench.service.settings import Settings
 
 __all__ = [
-    "OffsetMismatchError",
     "create_upload",
     "upload_offset",
     "part_path",
@@ -40,12 +39,6 @@ __all__ = [
     "delete_recording",
     "inspect_file",
 ]
-
-
-class OffsetMismatchError(ConfigError):
-    def __init__(self, expected: int) -> None:
-        super().__init__(f"Upload-Offset does not match: the server has {expected} bytes; resume from there")
-        self.expected = expected
 
 
 def part_path(settings: Settings, upload_id: str) -> Path:
