@@ -34,6 +34,30 @@ class AcquisitionConfig(BaseModel):
     # re-acquisition searches deeper than the first cold search (weak satellites, ~3 dB more gain)
     reacq_coherent_ms: int = Field(2, ge=1, le=10)
     reacq_noncoherent_count: int = Field(10, ge=1, le=100)
+    # hot start: satellites predicted above the horizon but not acquired are searched again first
+    # with a long search (T = 10 ms × 8 non-coherent: 81 ms of a block, ~10 dB more than the first
+    # 1 ms × 8 search, enough for 30 dB-Hz), at most weak_prns_per_attempt PRNs every
+    # weak_interval_s; a PRN missed n times waits weak_interval_s·2^(n−1), at most
+    # weak_interval_max_s. Centred on the predicted Doppler plus the receiver clock drift measured
+    # on the tracked satellites, ± weak_doppler_window_hz (± hot_doppler_window_hz before any track).
+    weak_coherent_ms: int = Field(10, ge=1, le=10)
+    weak_noncoherent_count: int = Field(8, ge=1, le=100)
+    weak_interval_s: float = Field(2.0, gt=0.0)
+    weak_interval_max_s: float = Field(16.0, gt=0.0)
+    weak_prns_per_attempt: int = Field(4, ge=1, le=32)
+    weak_doppler_window_hz: float = Field(150.0, gt=0.0)
+    # fine Doppler step of the long search: its tracking starts without FLL assist (too noisy at
+    # 30 dB-Hz, tracking.fll_min_cn0_dbhz), so the PLL must pull in from this error
+    weak_fine_step_hz: float = Field(5.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _check_weak_interval(self) -> AcquisitionConfig:
+        if self.weak_interval_max_s < self.weak_interval_s:
+            raise ValueError(
+                f"weak_interval_max_s ({self.weak_interval_max_s}) must be >= weak_interval_s "
+                f"({self.weak_interval_s})"
+            )
+        return self
 
 
 class TrackingConfig(BaseModel):
@@ -44,13 +68,21 @@ class TrackingConfig(BaseModel):
     pll_bw_narrow_hz: float = Field(10.0, gt=0.0, le=100.0)  # after bit sync (20 ms coherent)
     pll_order: Literal[2, 3] = 2
     fll_bw_hz: float = Field(10.0, ge=0.0, le=100.0)  # FLL assist during pull-in (0 disables)
+    # no FLL assist when acquisition reads a C/N0 below this: a 1-ms FLL's frequency jitter
+    # (Kaplan & Hegarty eq. 5.101: ~45 Hz rms for 10 Hz at 30 dB-Hz) exceeds the PLL's pull-in range
+    fll_min_cn0_dbhz: float = Field(33.0, ge=0.0, le=60.0)
     dll_bw_hz: float = Field(2.0, gt=0.0, le=20.0)
     dll_bw_narrow_hz: float = Field(0.5, gt=0.0, le=20.0)
     early_late_chips: float = Field(0.5, gt=0.0, le=1.0)  # early-to-late spacing (total) [chips]
     pull_in_s: float = Field(0.3, gt=0.0, le=10.0)  # FLL-assisted pull-in duration
     coherent_ms_after_bitsync: int = Field(20, ge=1, le=20)
-    cn0_lock_min_dbhz: float = Field(24.0, ge=0.0, le=60.0)  # C/N0 below this for lost_lock_s → loss
-    pll_lock_min: float = Field(0.6, ge=-1.0, le=1.0)  # cos(2Δφ) estimate below this → not phase locked
+    # C/N0 below this for lost_lock_s → loss. 21 dB-Hz: a 25 dB-Hz satellite (still tracked with a
+    # 15 Hz PLL) reads ~23.5 on synthesized recordings, and after bit sync the phase-lock test
+    # below catches a lost carrier whatever the C/N0 estimate says
+    cn0_lock_min_dbhz: float = Field(21.0, ge=0.0, le=60.0)
+    # after bit sync, cos(2Δφ) (NBD/NBP of bit-aligned 20-ms sums over the 1-s history) below this
+    # for lost_lock_s → loss. Noise alone reads 0 ± 0.14, a 25 dB-Hz satellite 0.6–0.8
+    pll_lock_min: float = Field(0.4, ge=-1.0, le=1.0)
     lost_lock_s: float = Field(0.5, gt=0.0)
     nwpr_m: int = Field(20, ge=2, le=100)  # NWPR epochs per block
 

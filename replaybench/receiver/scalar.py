@@ -6,7 +6,6 @@ code period a channel has not finished), and channel histories are capped."""
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 from collections.abc import Iterable, Iterator
@@ -17,12 +16,11 @@ import numpy as np
 
 from replaybench.core.constants import C_MPS, F_L1_HZ
 from replaybench.core.errors import InputFormatError
-from replaybench.core.frames import azimuth_elevation
 from replaybench.core.records import Fix, IqBlock, Observation
 from replaybench.dsp.codes import ca_code
 from replaybench.gnss.orbit import geometric_range, sat_pos_vel_clock
 from replaybench.kernels import track_kernels as tk
-from replaybench.receiver.acquisition import acquire, samples_needed, search_prn
+from replaybench.receiver.acquisition import SearchPlanner
 from replaybench.receiver.config import ReceiverConfig
 from replaybench.receiver.frontend import to_baseband
 from replaybench.receiver.navdecode import TimeMark
@@ -34,7 +32,6 @@ __all__ = ["ChannelStatus", "EpochOutput", "ScalarReceiver"]
 
 _LOG = logging.getLogger(__name__)
 _IDLE_POS = 1.0e15  # S_POS of an idle channel: beyond any buffer, so the kernel skips it
-_SEARCH_PER_ATTEMPT = 8  # PRNs per re-acquisition attempt once the first full search is done
 _WEEK_S = 604_800.0
 _SMOOTH_AFTER_S = 2.0  # lock time before a pseudorange enters the carrier-smoothing average [s]
 
@@ -64,6 +61,9 @@ class EpochOutput:
     reason: str  # why the fix is invalid ("" when valid)
     observations: list[Observation] = field(default_factory=list)
     channels: list[ChannelStatus] = field(default_factory=list)
+    # absolute (fractional) sample index of the receive instant (NaN when not given): with the
+    # recording's time stamps it places the observations against a truth
+    sample_index: float = math.nan
 
 
 class ScalarReceiver:
@@ -102,9 +102,7 @@ class ScalarReceiver:
         self.clock: ReceiverClock | None = None
         self.tail = np.zeros(0, np.complex64)
         self.tail_start = 0
-        self.queue: list[int] = list(cfg.prns)
-        self.full_search_done = False
-        self.last_acq_sample = -math.inf
+        self.search = SearchPlanner(cfg, self.fs, self.ephs, self.approx)
         self.next_epoch_t = math.nan
         self.first_sample = None
         self.ttff_s = math.nan
@@ -137,7 +135,7 @@ class ScalarReceiver:
             self.next_epoch_t = (
                 math.ceil(self.clock.time_at(block.sample_index) / period + 0.5) * period
             )  # offset
-            self._prepare_start(block.t_gps_ns / 1e9)
+            self.search.prepare_start(block.t_gps_ns / 1e9, self.nav)
         x = to_baseband(block.samples, self.if_hz, self.fs, block.sample_index)
         x_start = block.sample_index
         if x_start != self.tail_start + self.tail.size:
@@ -191,84 +189,21 @@ class ScalarReceiver:
             "tracked_prns": sorted(ch.prn for ch in self.channels if ch.active),
         }
 
-    # ---------------------------------------------------------------- start modes
-    def _prepare_start(self, t_s: float) -> None:
-        if self.cfg.start == "cold" or self.nav is None:
-            return
-        vis = []
-        for prn in self.cfg.prns:
-            try:
-                eph = self.nav.select(prn, t_s)
-            except Exception:  # noqa: BLE001 - no usable record for this PRN
-                continue
-            self.ephs[prn] = eph
-            if self.approx is not None:
-                pos, _, _, _ = sat_pos_vel_clock(eph, t_s)
-                el = float(azimuth_elevation(pos, self.approx)[1])
-                if el > 0:
-                    vis.append((el, prn))
-        if vis:
-            order = [p for _, p in sorted(vis, reverse=True)]
-            self.queue = order + [p for p in self.queue if p not in order]
-
-    def _predicted_doppler_hz(self, prn: int, t_s: float) -> float | None:
-        eph = self.ephs.get(prn)
-        if eph is None or self.approx is None:
-            return None
-        pos, vel, _, drift = sat_pos_vel_clock(eph, t_s)
-        u = (pos - self.approx) / np.linalg.norm(pos - self.approx)
-        return float(-(vel @ u) / (C_MPS / F_L1_HZ) - drift * F_L1_HZ)
-
     # ---------------------------------------------------------------- acquisition
-    @functools.cached_property
-    def _reacq_cfg(self):
-        acq = self.cfg.acquisition
-        return acq.model_copy(
-            update={"coherent_ms": acq.reacq_coherent_ms, "noncoherent_count": acq.reacq_noncoherent_count}
-        )
-
     def _maybe_acquire(self, x: np.ndarray, x_start: int, buf_start: int) -> None:
         free = [c for c in self.channels if not c.active]
         if not free:
             return
-        # later attempts search deeper (weaker satellites)
-        acq_cfg = self._reacq_cfg if self.full_search_done else self.cfg.acquisition
-        need = samples_needed(self.fs, acq_cfg)
-        if x.size < need:
-            return
-        if x_start - self.last_acq_sample < acq_cfg.reacq_interval_s * self.fs:
-            return
-        self.last_acq_sample = x_start
-        tracked = {c.prn for c in self.channels if c.active}
-        cand = [p for p in self.queue if p not in tracked]
-        if self.full_search_done:
-            cand = cand[:_SEARCH_PER_ATTEMPT]
-        self.full_search_done = True
         t_s = self.clock.absolute(self.clock.time_at(x_start))
-        hot = self.cfg.start == "hot" and self.approx is not None
-        results = []
-        if hot:
-            for p in cand:
-                fd = self._predicted_doppler_hz(p, t_s)
-                if fd is None:
-                    results += acquire(x[:need], self.fs, [p], acq_cfg)
-                else:
-                    results.append(
-                        search_prn(x[:need], self.fs, p, acq_cfg, fd, acq_cfg.hot_doppler_window_hz)
-                    )
-        else:
-            results = acquire(x[:need], self.fs, cand, acq_cfg)
-        found = sorted((r for r in results if r.detected), key=lambda r: -r.metric)
-        missed = [r.prn for r in results if not r.detected]
+        tracked = {c.prn for c in self.channels if c.active}
+        settled = {
+            c.prn: float(c.hist[-1, tk.O_CARR_FREQ])
+            for c in self.channels
+            if c.mode in (ChannelMode.TRACK, ChannelMode.TRACK_BIT) and c.hist.shape[0]
+        }
+        found = self.search.search(x, x_start, t_s, tracked, len(free), settled)
         for r, ch in zip(found, free, strict=False):
             self._assign(ch, r, x_start)
-        used = {r.prn for r in found[: len(free)]}
-        self.queue = (
-            [p for p in self.queue if p not in used and p not in missed]
-            + missed
-            + [r.prn for r in found[len(free) :]]
-        )
-        _LOG.info("acquisition at %.3f s: found %s", t_s, [(r.prn, round(r.doppler_hz)) for r in found])
 
     def _assign(self, ch: Channel, r, x_start: int) -> None:
         # by identity: the dataclass __eq__ of Channel would compare numpy arrays
@@ -307,8 +242,7 @@ class ScalarReceiver:
                 self.iono = ch.nav.iono
             if ch.mode == ChannelMode.LOST:
                 _LOG.info("PRN %d lost (C/N0 %.1f dB-Hz); back to acquisition", ch.prn, ch.cn0_dbhz)
-                self.queue.insert(0, ch.prn)
-                self.last_acq_sample = -math.inf  # re-acquire at the next block
+                self.search.requeue(ch.prn)  # re-acquired at the next block
                 ch.stop()
                 self.states[i, tk.S_POS] = _IDLE_POS
 
@@ -450,7 +384,7 @@ class ScalarReceiver:
             fix.t_gps_s = self.clock.absolute(t_rx - fix.clock_bias_m / C_MPS)
         else:
             self.reasons[res_reason] = self.reasons.get(res_reason, 0) + 1
-        return EpochOutput(fix.t_gps_s, fix, res_reason if not fix.valid else "", obs, self._status())
+        return EpochOutput(fix.t_gps_s, fix, res_reason if not fix.valid else "", obs, self._status(), s)
 
     def _smoothed(self, obs: list[Observation]) -> list[Observation]:
         """Copies of the observations with carrier-smoothed pseudoranges (raw ones go to RINEX)."""

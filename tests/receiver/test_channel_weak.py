@@ -8,7 +8,7 @@ from replaybench.dsp.codes import sample_code
 from replaybench.kernels import track_kernels as tk
 from replaybench.receiver.acquisition import AcqResult
 from replaybench.receiver.config import TrackingConfig
-from replaybench.receiver.tracking.channel import Channel, ChannelMode
+from replaybench.receiver.tracking.channel import BitSync, Channel, ChannelMode
 
 FS = 2.5e6  # not commensurate with the chip rate (2.046 MHz would bias the E/L sampling)
 DOPP = 1234.0
@@ -71,3 +71,30 @@ def test_tracking_kept_at_25_dbhz_with_a_15_hz_pll():
     code_period = 1023 / (1.023e6 * (1 + DOPP / 1575.42e6)) * FS
     frac = late[:, tk.O_START] / code_period
     assert np.max(np.abs(frac - np.round(frac))) * 1023 < 0.15  # code error below 0.15 chip
+
+
+def _bit_prompts(cn0_dbhz, n_ms, offset, seed):
+    """In-phase 1-ms prompts (unit noise) with 50 bps bits whose edges fall on epochs ≡ offset mod 20."""
+    rng = np.random.default_rng(seed)
+    epochs = np.arange(n_ms)
+    bits = rng.choice([-1.0, 1.0], size=n_ms // 20 + 2)[(epochs - offset + 20) // 20]
+    return np.sqrt(2e-3 * 10 ** (cn0_dbhz / 10)) * bits + rng.normal(size=n_ms), epochs.astype(float)
+
+
+def _sync_epoch(p_i, epochs, block=100):
+    """(bit offset, epochs consumed) once BitSync decides, else (−1, all)."""
+    bs = BitSync()
+    for a in range(0, p_i.size, block):
+        off = bs.update(p_i[a : a + block], epochs[a : a + block])
+        if off >= 0:
+            return off, a + block
+    return -1, p_i.size
+
+
+def test_bit_sync_at_30_dbhz_and_none_on_noise():
+    # 30 dB-Hz: 8 % of the 1-ms signs are wrong, so every bin collects noise-induced changes
+    for seed in range(3):
+        off, used = _sync_epoch(*_bit_prompts(30.0, 6000, 7, seed))
+        assert off == 7 and used <= 4000, (seed, off, used)
+    for seed in range(3):
+        assert _sync_epoch(*_bit_prompts(-100.0, 30_000, 7, seed))[0] == -1

@@ -1,5 +1,6 @@
-"""Receiver C/N0 against synthesized truth at 35, 40 and 50 dB-Hz (one PRN each, the others at
-36 dB-Hz so that multiple-access interference from strong satellites stays small)."""
+"""Receiver C/N0 against synthesized truth from 30 to 50 dB-Hz (one PRN per level, the others at
+36 dB-Hz), hot start: the 30 dB-Hz satellite is found by the long search of predicted-visible
+satellites, and every level is read after bit sync (NWPR on bit-aligned 20-ms groups)."""
 
 from pathlib import Path
 
@@ -11,9 +12,9 @@ from replaybench.pipeline.run import load_run_file, run_spec
 from replaybench.store import open_recording
 
 REPO = Path(__file__).resolve().parents[2]
-# PRN → C/N0 [dB-Hz]; all above 20° at the demo time. 30 dB-Hz is the issue's lower bound, but
-# acquisition does not find a 30 dB-Hz satellite yet (see docs/receiver.md): 35 is the lowest tested.
-LEVELS = {13: 35.0, 14: 40.0, 15: 50.0}
+# PRN → C/N0 [dB-Hz]; all above 20° at the demo time
+LEVELS = {13: 30.0, 14: 35.0, 15: 40.0, 24: 45.0, 30: 50.0}
+SETTLE_S = 5.0  # acquisition (≤ 0.5 s) and bit sync (~3 s at 30 dB-Hz) before the check
 
 
 @pytest.mark.slow
@@ -22,15 +23,16 @@ def test_receiver_cn0_within_1db_of_truth(tmp_path):
     sc = dict(base.scenario)
     sc["signals"] = dict(sc["signals"], cn0_dbhz=36.0, cn0_overrides_dbhz=LEVELS)
     sc["nav"] = str(REPO / "scenarios" / "data" / "brdc0010.22n")
-    spec = base.model_copy(update={"scenario": sc, "duration_s": 16.0,
+    spec = base.model_copy(update={"scenario": sc, "duration_s": 12.0,
                                    "receiver": {"mode": "scalar", "start": "hot", "n_channels": 12}})
     res = run_spec(spec, tmp_path / "run")
     ch = read_result_channels(res.files["result_mcap"])
     with open_recording(res.files["recording_mcap"]) as rec:
         truth = rec.read_sensor("/gnss/truth")
+    late = ch["t_gps_s"] > ch["t_gps_s"].min() + SETTLE_S
     for prn, level in LEVELS.items():
-        m = (ch["prn"] == prn) & (ch["t_gps_s"] > ch["t_gps_s"].min() + 6.0) & np.isfinite(ch["cn0_dbhz"])
-        assert m.sum() >= 5, f"PRN {prn} not tracked"
+        m = (ch["prn"] == prn) & late & np.isfinite(ch["cn0_dbhz"])
+        assert m.sum() >= 5, f"PRN {prn} ({level} dB-Hz) not tracked"
         t = truth[truth["prn"] == prn]
         assert np.allclose(t["cn0_dbhz"], level)
         err = float(np.mean(ch["cn0_dbhz"][m])) - level

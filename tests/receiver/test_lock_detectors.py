@@ -3,7 +3,12 @@
 import numpy as np
 import pytest
 
-from replaybench.receiver.tracking.lock_detectors import m2m4_cn0_dbhz, nwpr_cn0_dbhz, tracking_cn0_dbhz
+from replaybench.receiver.tracking.lock_detectors import (
+    aligned_lock_indicator,
+    m2m4_cn0_dbhz,
+    nwpr_cn0_dbhz,
+    tracking_cn0_dbhz,
+)
 
 
 def prompts(cn0_dbhz, n_ms=2000, f_resid_hz=0.0, seed=0):
@@ -35,3 +40,17 @@ def test_nwpr_at_low_cn0_is_used():
     pi, pq = prompts(28.0, n_ms=4000, seed=3)
     est = tracking_cn0_dbhz(pi, pq, 20)
     assert abs(est - 28.0) < 1.5 and est == nwpr_cn0_dbhz(pi, pq, 20)
+
+
+def test_aligned_lock_indicator_reads_zero_on_noise_and_the_closed_form_when_locked():
+    rng = np.random.default_rng(7)
+    noise = rng.normal(size=(2, 20_000))
+    assert abs(aligned_lock_indicator(noise[0], noise[1], 20)) < 0.05
+    # 25 dB-Hz with the 0.3 rad phase offset of prompts(): 2·C·T/N0 = 12.6 over 20 ms against unit
+    # noise per component, E[NBD]/E[NBP] = cos(0.6)·12.6/(12.6 + 2)
+    pi, pq = prompts(25.0, n_ms=20_000, seed=4)
+    snr2 = 2 * 10 ** 2.5 * 0.02
+    assert aligned_lock_indicator(pi, pq, 20) == pytest.approx(np.cos(0.6) * snr2 / (snr2 + 2), abs=0.03)
+    # a further quarter cycle of phase error flips the sign
+    assert aligned_lock_indicator(-pq, pi, 20) == pytest.approx(-np.cos(0.6) * snr2 / (snr2 + 2), abs=0.03)
+

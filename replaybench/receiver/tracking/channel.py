@@ -21,12 +21,22 @@ from replaybench.kernels import track_kernels as tk
 from replaybench.receiver.acquisition import AcqResult
 from replaybench.receiver.config import TrackingConfig
 from replaybench.receiver.navdecode import NavDecoder
-from replaybench.receiver.tracking.lock_detectors import nwpr_cn0_dbhz, pll_lock_indicator, tracking_cn0_dbhz
+from replaybench.receiver.tracking.lock_detectors import (
+    aligned_lock_indicator,
+    m2m4_cn0_dbhz,
+    nwpr_cn0_dbhz,
+    pll_lock_indicator,
+    tracking_cn0_dbhz,
+)
 from replaybench.receiver.tracking.loop_filters import dll_gain_per_s, fll_w0_radps, pll_w0_radps
 
 __all__ = ["ChannelMode", "Channel", "BitSync"]
 
 _BITSYNC_MIN_TRANSITIONS = 12  # sign changes in the winning bin before bit sync is declared
+# the winning bin must beat the runner-up by this many Poisson standard deviations of the runner-up
+# (noise-induced sign changes fall evenly into all 20 bins; at 30 dB-Hz 8 % of 1-ms signs are wrong)
+_BITSYNC_MARGIN_SIGMA = 4.0
+_CN0_MIN_ROWS = 100  # code periods after pull-in before the pre-bit-sync C/N0 uses only those
 _HIST_EPOCHS = 1000  # prompt history kept for C/N0 and lock detection [code periods]
 
 
@@ -40,7 +50,11 @@ class ChannelMode(enum.IntEnum):
 
 @dataclass(slots=True)
 class BitSync:
-    """Histogram of prompt sign changes by code-period count modulo 20."""
+    """Histogram of prompt sign changes by code-period count modulo 20 (Kaplan & Hegarty §5.6.1).
+
+    Decided when the winning bin holds ≥ 12 changes and either 4× the runner-up (strong signals)
+    or 4 Poisson σ more than the runner-up: noise-induced changes fall evenly into every bin and
+    grow as fast as the true ones below ~31 dB-Hz, so a fixed ratio would never be reached."""
 
     hist: np.ndarray = field(default_factory=lambda: np.zeros(20, dtype=np.int64))
     prev_sign: float = 0.0
@@ -53,8 +67,10 @@ class BitSync:
         np.add.at(self.hist, epochs[change].astype(np.int64) % 20, 1)
         self.prev_sign = float(signs[-1]) if signs.size else self.prev_sign
         best = int(np.argmax(self.hist))
-        others = np.delete(self.hist, best)
-        if self.hist[best] >= _BITSYNC_MIN_TRANSITIONS and self.hist[best] >= 4 * max(1, others.max()):
+        top, second = int(self.hist[best]), int(np.delete(self.hist, best).max())
+        if top < _BITSYNC_MIN_TRANSITIONS:
+            return -1
+        if top >= 4 * max(1, second) or top - second >= _BITSYNC_MARGIN_SIGMA * math.sqrt(second):
             return best
         return -1
 
@@ -82,6 +98,7 @@ class Channel:
     bit_acc: float = 0.0
     bit_acc_n: int = 0
     bit_epoch: int = -1
+    fll_assist: bool = True  # FLL assist in this pull-in (off for weak acquisitions)
 
     def start(self, acq: AcqResult, abs_sample_of_search: int, first_track_sample: int) -> None:
         """Initialise the NCOs from an acquisition done on samples starting at absolute index
@@ -109,6 +126,7 @@ class Channel:
         self.settled_sample = float("inf")
         self.hist = np.zeros((0, tk.N_OUT))
         self.bit_acc, self.bit_acc_n, self.bit_epoch = 0.0, 0, -1
+        self.fll_assist = self.cfg.fll_bw_hz > 0 and acq.cn0_dbhz >= self.cfg.fll_min_cn0_dbhz
         self._set_params(pull_in=True)
 
     def _set_params(self, pull_in: bool) -> None:
@@ -125,7 +143,7 @@ class Channel:
         p[tk.P_DLL_K] = dll_gain_per_s(c.dll_bw_narrow_hz if narrow else c.dll_bw_hz)
         p[tk.P_N_COH] = c.coherent_ms_after_bitsync if narrow else 1
         p[tk.P_BIT_OFFSET] = self.bit_offset if narrow else -1
-        p[tk.P_FLL_ON] = 1.0 if (pull_in and c.fll_bw_hz > 0) else 0.0
+        p[tk.P_FLL_ON] = 1.0 if (pull_in and self.fll_assist) else 0.0
 
     @property
     def active(self) -> bool:
@@ -168,23 +186,42 @@ class Channel:
                 self.bit_acc_n += b - a
 
     def _lock_check(self, dt_s: float) -> None:
+        """C/N0 and phase-lock indicators over the history; LOST when C/N0 stays below
+        ``cn0_lock_min_dbhz`` (or, after bit sync, cos 2Δφ below ``pll_lock_min``) for
+        ``lost_lock_s``."""
         h = self.hist
         if self.mode == ChannelMode.TRACK_BIT:
-            # NWPR on 20-ms groups aligned on bit edges
+            # NWPR and NBD/NBP on 20-ms groups aligned on bit edges
             start = int((self.bit_offset - h[0, tk.O_EPOCH]) % 20)
             seg = h[start:]
             self.cn0_dbhz = tracking_cn0_dbhz(seg[:, tk.O_PI], seg[:, tk.O_PQ], self.cfg.nwpr_m)
+            self.pll_lock = aligned_lock_indicator(seg[:, tk.O_PI], seg[:, tk.O_PQ], 20)
         else:
-            # before bit sync: data wiped by the sign of each prompt (decision directed), 10-ms groups
-            s = np.sign(h[:, tk.O_PI])
-            self.cn0_dbhz = nwpr_cn0_dbhz(np.abs(h[:, tk.O_PI]), h[:, tk.O_PQ] * s, 10)
-        self.pll_lock = pll_lock_indicator(h[:, tk.O_PI], h[:, tk.O_PQ], 20)
+            self.cn0_dbhz = self._cn0_before_bitsync()
+            self.pll_lock = pll_lock_indicator(h[:, tk.O_PI], h[:, tk.O_PQ], 20)
         if self.mode == ChannelMode.PULL_IN:
             return
         bad = not (self.cn0_dbhz >= self.cfg.cn0_lock_min_dbhz)
+        if self.mode == ChannelMode.TRACK_BIT:
+            bad = bad or not (self.pll_lock >= self.cfg.pll_lock_min)
         self.low_cn0_s = self.low_cn0_s + dt_s if bad else 0.0
         if self.low_cn0_s >= self.cfg.lost_lock_s:
             self.mode = ChannelMode.LOST
+
+    def _cn0_before_bitsync(self) -> float:
+        """C/N0 before the bit edges are known: the moments estimator on the 1-ms prompts after
+        pull-in (insensitive to data bits and to the carrier phase, unlike a decision-directed
+        NWPR, which reads low while the PLL settles and high below 30 dB-Hz); the
+        decision-directed NWPR on 10-ms groups while too few prompts are in or when the moments
+        estimate is undefined (below ~25 dB-Hz)."""
+        h = self.hist
+        settled = h[h[:, tk.O_START] >= self.settled_sample]
+        if settled.shape[0] >= _CN0_MIN_ROWS:
+            cn0 = m2m4_cn0_dbhz(settled[:, tk.O_PI], settled[:, tk.O_PQ])
+            if np.isfinite(cn0):
+                return cn0
+        s = np.sign(h[:, tk.O_PI])
+        return nwpr_cn0_dbhz(np.abs(h[:, tk.O_PI]), h[:, tk.O_PQ] * s, 10)
 
     def stop(self) -> None:
         self.mode = ChannelMode.IDLE

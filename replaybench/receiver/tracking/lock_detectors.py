@@ -6,7 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["nwpr_cn0_dbhz", "m2m4_cn0_dbhz", "tracking_cn0_dbhz", "pll_lock_indicator", "M2M4_MIN_DBHZ"]
+__all__ = [
+    "nwpr_cn0_dbhz",
+    "m2m4_cn0_dbhz",
+    "tracking_cn0_dbhz",
+    "pll_lock_indicator",
+    "aligned_lock_indicator",
+    "M2M4_MIN_DBHZ",
+]
 
 # above this the moments estimator takes over from NWPR (REFERENCE.md: M2M4 over ~1 s is unbiased
 # from 30 dB-Hz up, while NWPR over 20-ms groups loses several dB at 50 dB-Hz to the few degrees
@@ -19,7 +26,12 @@ def nwpr_cn0_dbhz(p_i: np.ndarray, p_q: np.ndarray, m: int, t_s: float = 1e-3) -
     a data bit: align them on bit edges once bits are synchronised).
 
     NBP = (ΣI)² + (ΣQ)², WBP = Σ(I² + Q²) per group, μ = mean(NBP/WBP),
-    C/N0 = (μ − 1)/(T·(M − μ)). NaN when fewer than one group or μ ≤ 1."""
+    C/N0 = (μ − 1)/(T·(M − μ)). NaN when fewer than one group or μ ≤ 1.
+
+    The mean of the per-group ratios reads 0.1–0.2 dB low below 30 dB-Hz over 1 s (Jensen); the
+    ratio of the means, E[NBP]/E[WBP], would not, but it is dominated by the few high-power groups
+    under pulsed or CW interference and collapsed the C/N0 of every satellite below the lock
+    threshold in the CW regression case (J/N 30 dB), so the robust form stays."""
     n_groups = len(p_i) // m
     if n_groups < 1:
         return float("nan")
@@ -71,3 +83,18 @@ def pll_lock_indicator(p_i: np.ndarray, p_q: np.ndarray, m: int) -> float:
     si = np.abs(i).sum(axis=1)
     sq = (q * np.sign(i)).sum(axis=1)
     return float(np.mean((si * si - sq * sq) / np.maximum(si * si + sq * sq, 1e-30)))
+
+
+def aligned_lock_indicator(p_i: np.ndarray, p_q: np.ndarray, m: int) -> float:
+    """cos 2Δφ ≈ NBD/NBP over groups of ``m`` prompts aligned on data-bit edges (Kaplan & Hegarty
+    §5.5, Van Dierendonck): NBD = (ΣI)² − (ΣQ)², NBP = (ΣI)² + (ΣQ)² per group, ratio of the
+    group means. 0 on noise alone (unlike :func:`pll_lock_indicator`, whose Σ|I| reads ~0.85 on
+    noise), ≈ cos(2Δφ)·(2·C·T/N0)/(2·C·T/N0 + 2) with a phase error Δφ (T = m ms; 0.86 at 25 dB-Hz,
+    0.71 at 21 dB-Hz for m = 20 and Δφ = 0). NaN with fewer than one group."""
+    n_groups = len(p_i) // m
+    if n_groups < 1:
+        return float("nan")
+    i = np.asarray(p_i[: n_groups * m], dtype=float).reshape(n_groups, m).sum(axis=1)
+    q = np.asarray(p_q[: n_groups * m], dtype=float).reshape(n_groups, m).sum(axis=1)
+    nbp = float(np.sum(i * i + q * q))
+    return float(np.sum(i * i - q * q)) / nbp if nbp > 0.0 else float("nan")
