@@ -1,4 +1,5 @@
-"""replaybench scalar receiver vs GNSS-SDR on the same synthesized 60 s, 4 Msps ci8 static recording.
+"""replaybench scalar receiver vs GNSS-SDR on the same synthesized 60 s, 4 Msps ci8 static recording,
+and the throughput of the ultra-tight ``utc-ms`` mode (vector tracking) on it.
 
     .venv/bin/python bench/receiver.py [--duration 60] [--workdir bench-out/receiver] [--start cold]
                                        [--threads 1,2]
@@ -8,7 +9,11 @@ configuration (8 channels), run both receivers, and print wall time, CPU time (u
 child process), signal-seconds per wall-second, TTFF and HPE percentiles (numpy "linear") against
 the scenario truth. replaybench runs once per ``--threads`` value (tracking threads of the one
 process; GNSS-SDR runs its own threads). Nothing is hard-coded: every figure printed is measured
-by this run; on a shared machine the CPU-time ratio is the figure the other load disturbs least."""
+by this run; on a shared machine the CPU-time ratio is the figure the other load disturbs least.
+
+The recording carries the scenario's IMU, odometer and camera logs (the sensors do not change the
+IQ), so ``utc-ms`` runs on the same file with 1 tracking thread; its signal-seconds per wall- and
+per CPU-second are printed with the ratio to the 1-thread scalar run (target ≥ 0.5)."""
 
 from __future__ import annotations
 
@@ -40,7 +45,11 @@ trajectory: {{type: static, position: [45.0625, 7.6622, 250.0]}}
 environment: {{type: open-sky}}
 signals: {{cn0_dbhz: 45, iono: true, tropo: true, elevation_mask_deg: 5}}
 clock: {{bias_s: 1.0e-4, drift_ppm: 0.05}}
+sensors: {{imu: {{grade: consumer-mems}}, odometer: {{}}, visual: {{}}}}
 """
+# utc-ms on the static recording: the heading is known (the navigator starts at its first fix
+# instead of waiting for motion), so vector tracking engages right after it
+UTC_MS_CONFIG = "fusion: {initial_heading_deg: 0.0}\n"
 
 
 def _timed(cmd: list[str], cwd: Path | None = None, log: Path | None = None) -> tuple[float, float, int]:
@@ -62,6 +71,13 @@ def _truth(rec_path: Path) -> np.ndarray:
     with open_recording(rec_path) as rec:
         ref = rec.read_sensor("/reference")
     return np.array([ref["x_m"][0], ref["y_m"][0], ref["z_m"][0]])
+
+
+def _start_gps_s(rec_path: Path) -> float:
+    from replaybench.store import open_recording
+
+    with open_recording(rec_path) as rec:
+        return rec.start_gps_ns * 1e-9
 
 
 def _hpe_from_llh(lat, lon, h, truth) -> np.ndarray:
@@ -120,7 +136,7 @@ def main() -> int:
         if exe_rb.exists()
         else [PY, "-c", "import sys; from replaybench.cli import main; sys.exit(main(sys.argv[1:]))"]
     )
-    rec = wd / f"static_{args.duration:g}s.mcap"
+    rec = wd / f"static_{args.duration:g}s_sensors.mcap"
     if not rec.exists():
         sc = wd / "scenario.yaml"
         sc.write_text(
@@ -169,6 +185,34 @@ def main() -> int:
             f"TTFF {summary.get('ttff_s')} s; {_stats(hpe_rb)}" + ("" if rc == 0 else f"; FAILED rc {rc}")
         )
         rb_runs.append((threads, wall_rb, cpu_rb))
+
+    # --- utc-ms (vector tracking + INS + odometer + visual) on the same recording, 1 thread
+    rx_cfg = wd / "utc_ms.yaml"
+    rx_cfg.write_text(UTC_MS_CONFIG)
+    log = wd / "utc_ms.log"
+    wall_u, cpu_u, rc = _timed(
+        rb + ["receive", str(rec), "--mode", "utc-ms", "--out", str(wd / "utc_ms.mcap"), f"--{args.start}",
+              "--config", str(rx_cfg), "--nmea", str(wd / "utc_ms.nmea"), "--json", "--no-progress",
+              "--threads", "1"],
+        cwd=REPO, log=log,
+    )
+    summary = json.loads(log.read_text().strip().splitlines()[-1]) if rc == 0 else {}
+    engaged = summary.get("vector_engaged_t_gps_s")
+    t0_rec = _start_gps_s(rec)
+    print(
+        f"replaybench utc-ms ({args.start} start, 1 thread): wall {wall_u:.1f} s, CPU {cpu_u:.1f} s, "
+        f"{args.duration / wall_u:.2f}x real time ({args.duration / max(cpu_u, 1e-9):.2f}x per CPU s), "
+        f"vector tracking from t = {engaged - t0_rec if engaged else float('nan'):.1f} s on "
+        f"{len(summary.get('vector_channels', []))} channels, {summary.get('vector_steps')} steps; "
+        f"{_stats(_hpe_from_llh(*_nmea_positions(wd / 'utc_ms.nmea'), truth))}"
+        + ("" if rc == 0 else f"; FAILED rc {rc}")
+    )
+    one = next(((w, c) for t, w, c in rb_runs if t == 1), None)
+    if one is not None and rc == 0:
+        print(
+            f"throughput ratio utc-ms / scalar (1 thread): wall {one[0] / wall_u:.2f}, "
+            f"CPU {one[1] / max(cpu_u, 1e-9):.2f} (target >= 0.5)"
+        )
 
     # --- GNSS-SDR
     exe = shutil.which("gnss-sdr")

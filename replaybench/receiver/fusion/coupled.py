@@ -15,7 +15,7 @@ from replaybench.core.records import IqBlock
 from replaybench.receiver.fusion.tc import TcNavigator
 from replaybench.receiver.scalar import EpochOutput, ScalarReceiver
 
-__all__ = ["CoupledReceiver", "SensorFeed", "sensor_batches"]
+__all__ = ["CoupledReceiver", "SensorFeed", "follow_steering", "sensor_batches"]
 
 LOOKAHEAD_S = 1.0  # sensor rows are read this far beyond each GNSS epoch
 
@@ -59,6 +59,14 @@ class SensorFeed:
                 self._t_last_s = max(self._t_last_s, float(rows["t_gps_s"][-1]))
 
 
+def follow_steering(navigator: TcNavigator, ep: EpochOutput) -> None:
+    """A valid scalar fix steers the scalar receiver's clock by its bias estimate
+    (``ScalarReceiver._epoch``): the pseudoranges of the following epochs are shorter by that much,
+    so the navigator's nominal clock bias moves with them (it is not a range change)."""
+    if ep.fix.valid and np.isfinite(ep.fix.clock_bias_m):
+        navigator.shift_clock(-float(ep.fix.clock_bias_m))
+
+
 class CoupledReceiver:
     """``process_block(IqBlock) -> list[EpochOutput]`` like the scalar receiver, with the fix of
     every epoch replaced by the navigator's."""
@@ -73,7 +81,8 @@ class CoupledReceiver:
         out = []
         for ep in self.scalar.process_block(block):
             self._sensors.feed(self.nav, ep.t_gps_s + LOOKAHEAD_S)
-            fix = self.nav.process_epoch(ep.t_gps_s, ep.observations)
+            fix = self.nav.process_epoch(ep.t_gps_s, ep.observations, ep.fix)
+            follow_steering(self.nav, ep)
             self.n_fused += int(self.nav.initialised)
             reason = "" if fix.valid else (ep.reason or "navigation filter not initialised")
             out.append(EpochOutput(ep.t_gps_s, fix, reason, ep.observations, ep.channels))

@@ -7,6 +7,8 @@ C_b_n = R_z(ψ) R_y(θ) R_x(φ). Every function is vectorised over leading axes.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from replaybench.core.constants import OMEGA_E_DOT_RADPS
@@ -44,6 +46,8 @@ def so3_exp(phi: np.ndarray) -> np.ndarray:
     """Rotation vector (..., 3) → DCM (..., 3, 3) by Rodrigues' formula (Groves eq. 2.45),
     with Taylor series for the coefficients below 1e-4 rad so tiny Earth-rate steps stay exact."""
     phi = np.asarray(phi, dtype=float)
+    if phi.shape == (3,):
+        return _so3_exp_one(phi)
     th2 = np.sum(phi * phi, axis=-1)
     th = np.sqrt(th2)
     small = th < 1e-4
@@ -53,6 +57,25 @@ def so3_exp(phi: np.ndarray) -> np.ndarray:
     K = skew(phi)
     eye = np.broadcast_to(np.eye(3), K.shape)
     return eye + a[..., None, None] * K + b[..., None, None] * (K @ K)
+
+
+def _so3_exp_one(phi: np.ndarray) -> np.ndarray:
+    """``so3_exp`` of one rotation vector (the filter's corrections): the same formula with scalar
+    maths, K² = φφᵀ − θ² I."""
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    th2 = x * x + y * y + z * z
+    if th2 < 1e-8:
+        a, b = 1.0 - th2 / 6.0 + th2 * th2 / 120.0, 0.5 - th2 / 24.0 + th2 * th2 / 720.0
+    else:
+        th = math.sqrt(th2)
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+    return np.array(
+        [
+            [1.0 + b * (x * x - th2), -a * z + b * x * y, a * y + b * x * z],
+            [a * z + b * x * y, 1.0 + b * (y * y - th2), -a * x + b * y * z],
+            [-a * y + b * x * z, a * x + b * y * z, 1.0 + b * (z * z - th2)],
+        ]
+    )
 
 
 def so3_log(C: np.ndarray) -> np.ndarray:

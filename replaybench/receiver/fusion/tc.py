@@ -29,6 +29,7 @@ from replaybench.core.sensors import IMU_DTYPE
 from replaybench.receiver.config import PvtConfig
 from replaybench.receiver.fusion import aiding
 from replaybench.receiver.fusion.alignment import AlignmentResult, initial_state, level
+from replaybench.receiver.fusion.carrier_rate import CarrierRateRows
 from replaybench.receiver.fusion.ekf import ErrorStateEkf, chi2_gate_threshold, discretize
 from replaybench.receiver.fusion.error_model import (
     ATT,
@@ -51,6 +52,7 @@ from replaybench.receiver.fusion.gnss_updates import (
     GnssMeasurementConfig,
     MeasurementBlock,
     SatelliteSource,
+    antenna_state,
     gnss_measurements,
     spp_fix,
     stack_blocks,
@@ -88,6 +90,7 @@ class TcConfig(BaseModel):
     clock_phase_psd_m2ps: float = Field(0.1, gt=0.0)
     clock_freq_psd_m2ps3: float = Field(0.1, gt=0.0)
     init_pos_sigma_m: float = Field(5.0, gt=0.0)
+    init_pos_sigma_gnss_fix_m: float = Field(0.5, gt=0.0)  # ... on the receiver's (carrier-smoothed) fix
     init_vel_sigma_mps: float = Field(0.3, gt=0.0)
     init_roll_pitch_sigma_deg: float = Field(1.0, gt=0.0)
     init_heading_sigma_deg: float = Field(10.0, gt=0.0)
@@ -101,6 +104,8 @@ class TcConfig(BaseModel):
     valid_sigma_h_m: float = Field(25.0, gt=0.0)  # a fix is valid while the horizontal 1σ is below
     clock_jump_m: float = Field(1000.0, gt=0.0)  # a common pseudorange step above this is a clock jump
     clock_jump_spread_m: float = Field(100.0, gt=0.0)  # ... when all innovations agree within this
+    use_carrier_rate: bool = True  # time-differenced carrier phase rows (fusion.carrier_rate)
+    carrier_rate_sigma_mps: float = Field(0.02, gt=0.0)
     use_odometer: bool = True  # multi-sensor updates (tc-ms / utc-ms only)
     use_nhc: bool = True
     use_zero_velocity: bool = True
@@ -191,6 +196,8 @@ class TcNavigator:
         self._ned = np.eye(3)
         self._ned_at: np.ndarray | None = None
         self._x0: np.ndarray | None = None
+        self._carrier = CarrierRateRows(config.carrier_rate_sigma_mps)
+        self._disp = np.zeros(3)  # nominal displacement since the last GNSS epoch [m]
 
     # ------------------------------------------------------------------ feeding
     def add_sensor(self, topic: str, rows: np.ndarray) -> None:
@@ -223,17 +230,35 @@ class TcNavigator:
             yield self.process_epoch(t, obs)
 
     # ------------------------------------------------------------------ one epoch
-    def process_epoch(self, t_rx_gps_s: float, obs: Sequence[Observation]) -> Fix:
-        """Fuse one GNSS epoch (receiver time ``t_rx_gps_s``) and return the fix at that time."""
+    def process_epoch(
+        self, t_rx_gps_s: float, obs: Sequence[Observation], gnss_fix: Fix | None = None
+    ) -> Fix:
+        """Fuse one GNSS epoch (receiver time ``t_rx_gps_s``) and return the fix at that time.
+        ``gnss_fix``: the receiver's own GNSS-only fix of the epoch (e.g. the scalar receiver's
+        carrier-smoothed WLS); while the filter is not initialised, a valid one is output and used
+        for the initialisation instead of the navigator's snapshot SPP."""
         if self.ins is None:
-            return self._pre_init(t_rx_gps_s, obs)
+            return self._pre_init(t_rx_gps_s, obs, gnss_fix)
         held = self._aiding_until(t_rx_gps_s, hold_at_t=True) if self.multisensor else []
         self._advance(t_rx_gps_s)
         self._refresh_ned()
         block = gnss_measurements(obs, self.ins, self.clock, self.source, self.cfg.gnss, t_rx_gps_s)
         self._absorb_clock_jump(block)
-        used = self._apply(stack_blocks([block, *held]))
+        blocks = [block, self._carrier_rows(t_rx_gps_s, obs, block), *held]
+        used = self._apply(stack_blocks(blocks))
+        self._disp = -self.ins.vel_ecef_mps * (t_rx_gps_s - self.ins.t_gps_s)
         return self._fix(t_rx_gps_s, block, used[: block.size])
+
+    def _carrier_rows(
+        self, t: float, obs: Sequence[Observation], block: MeasurementBlock
+    ) -> MeasurementBlock:
+        """Carrier-phase range-rate rows against the previous epoch (``fusion.carrier_rate``)."""
+        if not self.cfg.use_carrier_rate:
+            return stack_blocks([])
+        used = {p for p, k in zip(block.prns, block.kinds, strict=True) if k == "pr"}
+        pos, vel = antenna_state(self.ins, self.cfg.gnss.lever_arm_b_m, t)
+        disp = self._disp + vel * (t - self.ins.t_gps_s)
+        return self._carrier.rows(obs, used, t, pos, disp, self.clock, self.source, self.cfg.gnss)
 
     def _absorb_clock_jump(self, block: MeasurementBlock) -> None:
         """A receiver clock step (e.g. a millisecond jump or time steering) shifts every pseudorange
@@ -291,8 +316,11 @@ class TcNavigator:
         return self.kf.P[POS, POS].copy()
 
     # ------------------------------------------------------------------ initialisation
-    def _pre_init(self, t: float, obs: Sequence[Observation]) -> Fix:
-        fix = spp_fix(obs, t, self.source, self.cfg.wls, self._x0)
+    def _pre_init(self, t: float, obs: Sequence[Observation], gnss_fix: Fix | None = None) -> Fix:
+        if gnss_fix is not None and gnss_fix.valid and np.all(np.isfinite(gnss_fix.vel_ecef_mps)):
+            fix = gnss_fix
+        else:
+            fix = spp_fix(obs, t, self.source, self.cfg.wls, self._x0)
         k = int(np.searchsorted(self._imu["t_gps_s"], t + _TOL_S, side="right"))
         seen, self._imu = self._imu[:k], self._imu[k:]
         if not fix.valid:
@@ -313,12 +341,12 @@ class TcNavigator:
             speed >= self.cfg.heading_init_speed_mps and len(self._recent_vel) >= 3 and span_s <= _MAX_SPAN_S
         )
         if moving or self.cfg.initial_heading_deg is not None:
-            self._initialise(
-                t, Fix(t, fix.ecef_m, v_mean, fix.clock_bias_m, fix.clock_drift_mps, fix.n_sats, True), seen
-            )
+            # the averaged speed only detects motion; velocity and heading are this epoch's Doppler
+            # velocity (an average over an accelerating start lags by up to 0.3 m/s on the kart)
+            self._initialise(t, fix, seen, from_gnss_fix=fix is gnss_fix)
         return fix
 
-    def _initialise(self, t: float, fix: Fix, recent: np.ndarray) -> None:
+    def _initialise(self, t: float, fix: Fix, recent: np.ndarray, from_gnss_fix: bool = False) -> None:
         lat, lon, _ = ecef_to_geodetic(fix.ecef_m)
         enu = rot_ecef_to_enu(lat, lon) @ fix.vel_ecef_mps
         if self.cfg.initial_heading_deg is not None:
@@ -347,16 +375,20 @@ class TcNavigator:
             )
             gyro_sigma = min(gyro_sigma, float(rest_sigma))
         self.clock = ClockState(fix.clock_bias_m, fix.clock_bias_m, fix.clock_drift_mps)
-        self.kf = ErrorStateEkf(self._initial_covariance(lat, lon, gyro_sigma), gate_nis=self._gate)
+        pos_sigma = self.cfg.init_pos_sigma_gnss_fix_m if from_gnss_fix else self.cfg.init_pos_sigma_m
+        P0 = self._initial_covariance(lat, lon, gyro_sigma, pos_sigma)
+        self.kf = ErrorStateEkf(P0, gate_nis=self._gate)
         self._t_prop = t
         self.aid.start(t)
         self._refresh_ned()
         _LOG.debug("tc initialised at %.3f s: yaw %.1f deg, %d rest IMU rows", t, np.degrees(yaw), n_rest)
 
-    def _initial_covariance(self, lat_deg: float, lon_deg: float, gyro_bias_sigma_radps: float) -> np.ndarray:
+    def _initial_covariance(
+        self, lat_deg: float, lon_deg: float, gyro_bias_sigma_radps: float, pos_sigma_m: float
+    ) -> np.ndarray:
         c = self.cfg
         P = np.zeros((N_STATES, N_STATES))
-        P[POS, POS] = np.eye(3) * c.init_pos_sigma_m**2
+        P[POS, POS] = np.eye(3) * pos_sigma_m**2
         P[VEL, VEL] = np.eye(3) * c.init_vel_sigma_mps**2
         r_enu = rot_ecef_to_enu(lat_deg, lon_deg)  # attitude σ in ENU axes: tilt about E, N; yaw about U
         rp, hd = np.radians(c.init_roll_pitch_sigma_deg), np.radians(c.init_heading_sigma_deg)
@@ -389,10 +421,28 @@ class TcNavigator:
         t, f, w = _imu_arrays(rows)
         corr = ImuCorrection(self.bias_a.copy(), self.bias_g.copy())
         dt = np.diff(np.concatenate([[self.ins.t_gps_s], t]))
+        v0 = self.ins.vel_ecef_mps
         self.ins, _ = mechanize(self.ins, t, f, w, corr)
+        self._disp += 0.5 * (v0 + self.ins.vel_ecef_mps) * float(dt.sum())
+        self._advance_clock(float(dt.sum()))
         self._acc_f += ((f - self.bias_a) * dt[:, None]).sum(axis=0)
         self._acc_dt += float(dt.sum())
         self._last_w = (w - self.bias_g).mean(axis=0)
+
+    def _advance_clock(self, dt_s: float) -> None:
+        """Move the nominal clock biases with the drift estimate over ``dt_s`` (the state model of
+        ``error_model``: ḃ = d), so that the nominal clock stays at the INS time like P does."""
+        step = self.clock.drift_mps * dt_s
+        self.clock.bias_gps_m += step
+        self.clock.bias_gal_m += step
+
+    def shift_clock(self, delta_m: float) -> None:
+        """The receiver clock was stepped (e.g. steered by the scalar receiver's own fix): every later
+        pseudorange of both systems moves by ``delta_m``; the nominal biases follow exactly."""
+        if self.ins is None:
+            return
+        self.clock.bias_gps_m += delta_m
+        self.clock.bias_gal_m += delta_m
 
     def _propagate(self) -> None:
         dt = self.ins.t_gps_s - self._t_prop

@@ -304,9 +304,10 @@ class UltraTightFilter:
         self.navigator, self.config = navigator, config
         self.tracker: VectorTracker | None = None
 
-    def process_scalar_epoch(self, t_rx_gps_s: float, obs) -> Fix:
-        """Before engagement: a TC epoch on the scalar receiver's observations."""
-        return self.navigator.process_epoch(t_rx_gps_s, obs)
+    def process_scalar_epoch(self, t_rx_gps_s: float, obs, gnss_fix: Fix | None = None) -> Fix:
+        """Before engagement: a TC epoch on the scalar receiver's observations (``gnss_fix``: its own
+        WLS fix, see ``TcNavigator.process_epoch``)."""
+        return self.navigator.process_epoch(t_rx_gps_s, obs, gnss_fix)
 
     def engage(self, t_gps_s: float, pseudoranges_m: Mapping[int, float]) -> VectorTracker:
         """Start vector tracking of the given channels (PRN → current scalar pseudorange)."""

@@ -44,7 +44,7 @@ from replaybench.core.constants import C_MPS, CA_CHIP_RATE_HZ, F_L1_HZ
 from replaybench.core.errors import ConfigError
 from replaybench.core.records import IqBlock, Observation
 from replaybench.kernels import track_kernels as tk
-from replaybench.receiver.fusion.coupled import LOOKAHEAD_S, SensorFeed
+from replaybench.receiver.fusion.coupled import LOOKAHEAD_S, SensorFeed, follow_steering
 from replaybench.receiver.fusion.gnss_updates import gnss_measurements
 from replaybench.receiver.fusion.vector import ChannelResidual, NcoCommand, UltraTightFilter, VectorTracker
 from replaybench.receiver.scalar import EpochOutput, ScalarReceiver
@@ -55,6 +55,7 @@ __all__ = ["VectorReceiver", "VectorChannel", "carrier_error_hz"]
 
 _LOG = logging.getLogger(__name__)
 _FAST_CN0_MS = 200  # prompts of the short C/N0 estimate [code periods]
+_FAST_CN0_EVERY = 5  # grid points between refreshes of the short C/N0 estimate (100 ms)
 _CODE_SIGN = -1.0  # kernel DLL output > 0: incoming code ahead of the replica (shorter range)
 
 
@@ -80,6 +81,8 @@ class VectorChannel:
     acc_n: int = 0
     prev: tuple[float, float, float, int] | None = None  # last closed interval (I, Q, mean f, n)
     cmd: NcoCommand | None = None  # command of the period that is running
+    fast_cn0: float = math.nan  # short C/N0 estimate [dB-Hz] and grid points until its refresh
+    fast_age: int = 0
 
 
 class VectorReceiver:
@@ -112,7 +115,6 @@ class VectorReceiver:
         self._clock = None  # free-running receiver clock of the vector phase
         self._next_grid = 0
         self.t_engaged_s = math.nan
-        self._t_clock = math.nan
         self.n_fused = 0
         self.n_valid = 0
         self.n_vector_steps = 0
@@ -148,8 +150,9 @@ class VectorReceiver:
         out = []
         for ep in self.scalar.process_block(block):
             self._feed(ep.t_gps_s + LOOKAHEAD_S)
-            fix = self.filt.process_scalar_epoch(ep.t_gps_s, ep.observations)
+            fix = self.filt.process_scalar_epoch(ep.t_gps_s, ep.observations, ep.fix)
             nav = self.filt.navigator
+            follow_steering(nav, ep)
             if nav.initialised:
                 self.n_fused += 1
                 if math.isnan(self._t_init_s):
@@ -204,7 +207,6 @@ class VectorReceiver:
             sc.params[i, tk.P_DLL_K] = 0.0
             self.vch[prn] = VectorChannel(i, float(ch.hist[-1, tk.O_EPOCH]))
         self.t_engaged_s = t
-        self._t_clock = t
         self._next_grid = sample
         _LOG.info("vector tracking engaged at %.3f s on PRNs %s", t, sorted(idx))
         self._step(sample, first=True)
@@ -253,7 +255,6 @@ class VectorReceiver:
         """One grid point: residuals of the period that ended, filter update, NCO commands."""
         t = self._t_at(sample)
         self._feed(t + LOOKAHEAD_S)
-        self._propagate_clock(t)
         for prn in [p for p, vc in self.vch.items() if not self._still_tracked(p, vc)]:
             _LOG.info("PRN %d left its channel (a gap in the recording?): vector tracking stopped", prn)
             self.vt.stop_channel(prn)
@@ -277,46 +278,62 @@ class VectorReceiver:
         ch = self.scalar.channels[vc.index]
         return ch.prn == prn and ch.active
 
-    def _propagate_clock(self, t: float) -> None:
-        """Move the navigator's nominal clock bias with its drift estimate (the TC navigator only
-        propagates the error covariance of the clock; with a free-running receiver clock the nominal
-        bias must follow the drift, or the code residuals lag by drift / gain)."""
-        clk = self.filt.navigator.clock
-        dt = t - self._t_clock
-        clk.bias_gps_m += clk.drift_mps * dt
-        clk.bias_gal_m += clk.drift_mps * dt
-        self._t_clock = t
-
     def _residual(self, ch: Channel, vc: VectorChannel) -> ChannelResidual | None:
+        """Residuals of the coherent intervals the channel closed since the last grid point (the
+        last closed one; its predecessor for the frequency discriminator), vectorised over rows."""
         h = ch.hist
-        new = h[h[:, tk.O_EPOCH] > vc.last_epoch]
+        new = h[int(np.searchsorted(h[:, tk.O_EPOCH], vc.last_epoch, side="right")):]
         if new.shape[0] == 0:
             return None
         vc.last_epoch = float(new[-1, tk.O_EPOCH])
-        code_err = cur = f_in = None
-        for row in new:
-            vc.acc_i += row[tk.O_PI]
-            vc.acc_q += row[tk.O_PQ]
-            vc.acc_f += row[tk.O_CARR_FREQ]
-            vc.acc_n += 1
-            if np.isnan(row[tk.O_DLL_ERR]):
-                continue
-            code_err = _CODE_SIGN * float(row[tk.O_DLL_ERR])
-            cur = (vc.acc_i, vc.acc_q, vc.acc_f / vc.acc_n, vc.acc_n)
-            if vc.prev is not None:
-                gap_s = 0.5 * (vc.prev[3] + cur[3]) * 1e-3
-                f_nco = 0.5 * (vc.prev[2] + cur[2])
-                f_in = carrier_error_hz(vc.prev[:2], cur[:2], gap_s) + f_nco
-            vc.prev = cur
-            vc.acc_i = vc.acc_q = vc.acc_f = 0.0
-            vc.acc_n = 0
-        if code_err is None or f_in is None or vc.cmd is None:
+        cum = np.cumsum(new[:, (tk.O_PI, tk.O_PQ, tk.O_CARR_FREQ)], axis=0)
+        closes = np.flatnonzero(~np.isnan(new[:, tk.O_DLL_ERR]))
+        if closes.size == 0:
+            vc.acc_i, vc.acc_q, vc.acc_f = np.array([vc.acc_i, vc.acc_q, vc.acc_f]) + cum[-1]
+            vc.acc_n += new.shape[0]
             return None
-        tail = h[-_FAST_CN0_MS:]
-        start = int((ch.bit_offset - tail[0, tk.O_EPOCH]) % 20)
-        fast = tracking_cn0_dbhz(tail[start:, tk.O_PI], tail[start:, tk.O_PQ], ch.cfg.nwpr_m)
-        cn0 = float(np.nanmin([ch.cn0_dbhz, fast])) if np.isfinite(fast) else float(ch.cn0_dbhz)
-        return ChannelResidual(code_err, f_in - vc.cmd.carrier_freq_hz, cn0, cur[3] * 1e-3)
+        last = int(closes[-1])
+        before = int(closes[-2]) if closes.size >= 2 else -1
+        cur = self._interval(vc, cum, before, last)
+        prev = vc.prev
+        if before >= 0:
+            prev = self._interval(vc, cum, int(closes[-3]) if closes.size >= 3 else -1, before)
+        code_err = _CODE_SIGN * float(new[last, tk.O_DLL_ERR])
+        vc.prev = cur
+        vc.acc_i, vc.acc_q, vc.acc_f = cum[-1] - cum[last]
+        vc.acc_n = new.shape[0] - last - 1
+        if prev is None or vc.cmd is None:
+            return None
+        gap_s = 0.5 * (prev[3] + cur[3]) * 1e-3
+        f_in = carrier_error_hz(prev[:2], cur[:2], gap_s) + 0.5 * (prev[2] + cur[2])
+        return ChannelResidual(code_err, f_in - vc.cmd.carrier_freq_hz, self._cn0(ch, vc), cur[3] * 1e-3)
+
+    @staticmethod
+    def _interval(
+        vc: VectorChannel, cum: np.ndarray, after: int, upto: int
+    ) -> tuple[float, float, float, int]:
+        """(ΣI, ΣQ, mean NCO Doppler, rows) of rows ``after`` < k ≤ ``upto`` of this step; ``after``
+        = −1 adds the interval left open at the previous grid point."""
+        if after < 0:
+            i, q, f = np.array([vc.acc_i, vc.acc_q, vc.acc_f]) + cum[upto]
+            n = vc.acc_n + upto + 1
+        else:
+            i, q, f = cum[upto] - cum[after]
+            n = upto - after
+        return float(i), float(q), float(f) / n, n
+
+    def _cn0(self, ch: Channel, vc: VectorChannel) -> float:
+        """The lower of the channel's 1-s C/N0 and one over the last 200 ms (refreshed every
+        ``_FAST_CN0_EVERY`` grid points)."""
+        if vc.fast_age <= 0:
+            tail = ch.hist[-_FAST_CN0_MS:]
+            start = int((ch.bit_offset - tail[0, tk.O_EPOCH]) % 20)
+            fast = tracking_cn0_dbhz(tail[start:, tk.O_PI], tail[start:, tk.O_PQ], ch.cfg.nwpr_m)
+            vc.fast_cn0 = float(fast)
+            vc.fast_age = _FAST_CN0_EVERY
+        vc.fast_age -= 1
+        fast = vc.fast_cn0
+        return float(min(ch.cn0_dbhz, fast)) if np.isfinite(fast) else float(ch.cn0_dbhz)
 
     def _apply(self, vc: VectorChannel, cmd: NcoCommand) -> None:
         """Run the commanded code rate and Doppler on the channel's kernel state (module docstring)."""

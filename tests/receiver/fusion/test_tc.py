@@ -295,3 +295,65 @@ def test_lever_arm_row_and_galileo_clock_column():
     assert abs(float(h_pr @ dx)) > 0.02
     h_gal, _ = measurement_rows(pr_of(est, 108), est, cfg)
     assert h_gal[CLK_GAL] == 1.0 and h_gal[CLK_GPS] == 0.0 and h_pr[CLK_GPS] == 1.0
+
+
+def _with_drift(epochs, drift_mps: float, t_ref_s: float):
+    """Epochs with an extra receiver clock drift (pseudoranges + drift·(t − t_ref), Doppler shifted)."""
+    return [
+        (
+            t,
+            [
+                Observation(
+                    o.t_gps_s, o.prn, o.pseudorange_m + drift_mps * (t - t_ref_s),
+                    o.doppler_hz - drift_mps / (C_MPS / 1575.42e6), 0.0, o.cn0_dbhz, o.lock_time_s,
+                )
+                for o in obs
+            ],
+        )
+        for t, obs in epochs
+    ]
+
+
+def test_nominal_clock_bias_follows_the_drift_between_1_hz_epochs():
+    """A TCXO drift of 0.05 ppm (15 m/s) moves every pseudorange by 15 m per 1-Hz epoch: the nominal
+    clock bias must be propagated with the drift (not only its covariance), or each epoch's common
+    15 m innovation is gated out / pulls the position."""
+    run = make_run(KART, 45.0, seed=4, gnss_rate_hz=1.0)
+    drift = 15.0
+    epochs = _with_drift(run.epochs, drift, T0_GPS_S)
+    nav = build_tc(None, NAV)
+    fixes = list(nav.run(epochs, run.sensors))
+    h, v = horizontal_errors(run, fixes)
+    h_free, _ = horizontal_errors(run, list(build_tc(None, NAV).run(run.epochs, run.sensors)))
+    scored = np.arange(len(h)) >= 15
+    assert nav.initialised and v.all()
+    # the drift is a clock state: the solution must not depend on it (the old code lost ~15 m/epoch)
+    assert hpe95(h, scored) == pytest.approx(hpe95(h_free, scored), abs=0.05)
+    assert np.max(np.abs(h - h_free)[scored]) < 0.1
+    truth_bias = run.clock_m[-1] + drift * (epochs[-1][0] - T0_GPS_S)
+    assert fixes[-1].clock_bias_m == pytest.approx(truth_bias, abs=2.0)
+    assert fixes[-1].clock_drift_mps == pytest.approx(run.drift_mps[-1] + drift, abs=0.2)
+    assert min(f.n_sats for f, s in zip(fixes, scored, strict=True) if s) >= 6  # no pseudorange gated
+
+
+def test_clock_steering_shifts_the_nominal_bias():
+    """A receiver clock steered by Δ after an epoch (the scalar receiver's own fix) shortens every
+    later pseudorange by Δ: ``shift_clock(−Δ)`` keeps the filter on them."""
+    run = make_run(KART, 40.0, seed=4, gnss_rate_hz=1.0)
+    steer_m = 30.0  # steered by 30 m after every epoch from t = 20 s on
+    nav = build_tc(None, NAV)
+    fixes, applied = [], 0.0
+    sensors = iter(run.sensors)
+    for t, obs in run.epochs:
+        shifted = [
+            Observation(o.t_gps_s, o.prn, o.pseudorange_m - applied, o.doppler_hz, 0.0, o.cn0_dbhz,
+                        o.lock_time_s)
+            for o in obs
+        ]
+        fixes += list(nav.run([(t, shifted)], sensors))
+        if t - T0_GPS_S >= 20.0:
+            nav.shift_clock(-steer_m)
+            applied += steer_m
+    h, v = horizontal_errors(run, fixes)
+    assert v.all() and hpe95(h, np.arange(len(h)) >= 21) < 1.0
+    assert fixes[-1].clock_bias_m == pytest.approx(run.clock_m[-1] - applied + steer_m, abs=2.0)

@@ -1,0 +1,59 @@
+"""The strong level of the jamming ladder (scenarios/campaigns/jamming-ladder.yaml): wideband
+jamming that drops C/N0 by about 20 dB from 25 s to the end of the 60-s kart run. GNSS-only has no
+fix over the jammed interval; ultra-tight vector tracking with odometer and camera keeps every fix
+with HPE95 ≤ 20 m (the thesis: 100 %, 17 m). The whole ladder is bench/jamming_ladder.py."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from replaybench.campaign.planner import plan_campaign
+from replaybench.campaign.spec import load_campaign
+from replaybench.pipeline.results import read_result_channels
+from replaybench.pipeline.run import run_spec
+from replaybench.pipeline.stages import impair_stage, synth_stage
+
+REPO = Path(__file__).resolve().parents[3]
+CAMPAIGN = REPO / "scenarios" / "campaigns" / "jamming-ladder.yaml"
+
+
+def _cells(level: str) -> dict:
+    cells = plan_campaign(load_campaign(CAMPAIGN), CAMPAIGN.parent, [REPO / "scenarios"])
+    return {c.axes["receiver"]: c.spec for c in cells if c.axes["impairments"] == level}
+
+
+def _cn0_drop_db(result_mcap: Path, t0_gps_s: float, jam_start_s: float) -> float:
+    ch = read_result_channels(result_mcap)
+    t = ch["t_gps_s"] - t0_gps_s
+    drops = []
+    for prn in np.unique(ch["prn"]):
+        m = (ch["prn"] == prn) & np.isfinite(ch["cn0_dbhz"])
+        before, during = ch["cn0_dbhz"][m & (t >= 5) & (t < jam_start_s)], ch["cn0_dbhz"][m & (t >= 27)]
+        if before.size >= 5 and during.size >= 5:
+            drops.append(np.median(during) - np.median(before))
+    return float(np.median(drops))
+
+
+@pytest.mark.slow
+def test_strong_jamming_utc_ms_keeps_every_fix_while_scalar_has_none(tmp_path):
+    cells = _cells("strong")
+    spec = cells["utc-ms"]
+    clean, jammed = tmp_path / "clean.mcap", tmp_path / "strong.mcap"
+    synth_stage(spec.model_copy(update={"impairments": []}), clean, lambda f: None)
+    impair_stage(clean, jammed, spec.impairments, spec.seed, lambda f: None)
+    res = {}
+    for mode in ("scalar", "utc-ms"):
+        run = cells[mode].model_copy(update={"scenario": None, "recording": str(jammed), "impairments": [],
+                                             "base_dir": None})
+        res[mode] = run_spec(run, tmp_path / mode)
+    window = spec.score["window_s"]
+    sc = res["scalar"].metrics
+    assert sc["n_valid"] == 0 and sc["n_expected"] == window[1] - window[0]
+    m = res["utc-ms"].metrics
+    assert m["availability_pct"] == 100.0 and m["hpe_p95_m"] <= 20.0
+    # the C/N0 drop, measured on the vector channels' own log (they keep reporting through the jammer)
+    t0_gps_s = json.loads((res["utc-ms"].run_dir / "metrics.json").read_text())["t0_gps_s"]
+    drop = _cn0_drop_db(res["utc-ms"].files["result_mcap"], t0_gps_s, spec.impairments[0]["start_s"])
+    assert -23.0 <= drop <= -17.0
