@@ -138,17 +138,19 @@ def _f(v) -> str:
 def print_table(results) -> None:
     click.secho("\n== Results", bold=True)
     click.echo(
-        f"{'run':<14} {'mode':<8} {'HPE50 m':>8} {'HPE95 m':>8} {'avail %':>8} {'TTFF s':>7} {'class':>5}"
+        f"{'run':<14} {'mode':<8} {'HPE50 m':>8} {'HPE95 m':>8} {'avail %':>8} {'after 1st':>9} "
+        f"{'TTFF s':>7} {'class':>5}"
     )
     for label, mode, m, _ in results:
         cls = "–" if m["service_class"] is None else str(m["service_class"])
         click.echo(
             f"{label:<14} {mode:<8} {_f(m['hpe_p50_m']):>8} {_f(m['hpe_p95_m']):>8} "
-            f"{_f(m['availability_pct']):>8} {_f(m['ttff_s']):>7} {cls:>5}"
+            f"{_f(m['availability_pct']):>8} {_f(m['availability_after_first_fix_pct']):>9} "
+            f"{_f(m['ttff_s']):>7} {cls:>5}"
         )
     click.echo(
         f"(hot starts except the static run; jammed runs: wideband J/N 20 dB from {JAM_START_S:g} s, "
-        "scored over the jammed interval)"
+        "scored over the jammed interval; 'after 1st' = availability from the first fix on, %)"
     )
 
 
