@@ -98,7 +98,9 @@ class ScalarReceiver:
         self.hot_marks: dict[int, TimeMark] = {}
         self.hatch: dict[int, HatchFilter] = {}
         self.ephs: dict[int, object] = {}
-        self.iono = None if nav is None or nav.iono_alpha is None else (nav.iono_alpha, nav.iono_beta)
+        # cold start: only what the receiver decodes itself (subframe 4 page 18), never the /nav file
+        self.iono = (None if nav is None or nav.iono_alpha is None or cfg.start == "cold"
+                     else (nav.iono_alpha, nav.iono_beta))
         self.clock: ReceiverClock | None = None
         self.tail = np.zeros(0, np.complex64)
         self.tail_start = 0
