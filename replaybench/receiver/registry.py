@@ -17,6 +17,7 @@ from replaybench.receiver.scalar import ScalarReceiver
 
 __all__ = [
     "register_mode", "available_modes", "make_receiver", "fusion_settings", "code_loop_variance_b_m2hz",
+    "DecodedNav",
 ]
 
 _FACTORIES: dict[str, Callable] = {}
@@ -54,6 +55,21 @@ def _scalar(
 register_mode("scalar", _scalar)
 
 
+class DecodedNav:
+    """The ephemerides and Klobuchar coefficients a scalar receiver has decoded so far (a live view:
+    PRN → ephemeris via ``get``, ``iono``), for navigation filters of a cold start."""
+
+    def __init__(self, receiver: ScalarReceiver) -> None:
+        self._rx = receiver
+
+    def get(self, prn: int):
+        return self._rx.ephs.get(prn)
+
+    @property
+    def iono(self):
+        return self._rx.iono
+
+
 def _fused(name: str, build_filter: str, receiver: str):
     """Factory of a fusion mode: scalar tracking channels plus a navigation filter over the
     recording's sensor logs. ``build_filter`` and ``receiver`` are ``module:name`` references,
@@ -72,8 +88,10 @@ def _fused(name: str, build_filter: str, receiver: str):
             raise ConfigError(f"receiver mode {name} needs the recording's /nav (broadcast ephemerides)")
         if sensors is None:
             raise ConfigError(f"receiver mode {name} needs the recording's /imu log; this recording has none")
-        filt = _load(build_filter)(fusion_settings(cfg), nav)
         scalar = ScalarReceiver(cfg, sample_rate_hz, if_freq_hz, nav=nav, approx_ecef_m=approx_ecef_m)
+        # a cold start knows no ephemeris: the filter sees only what the receiver has decoded
+        source = DecodedNav(scalar) if cfg.start == "cold" else nav
+        filt = _load(build_filter)(fusion_settings(cfg), source)
         return _load(receiver)(scalar, filt, sensors)
 
     return factory

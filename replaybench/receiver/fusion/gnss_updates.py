@@ -107,7 +107,9 @@ class ClockState:
 
 @dataclass(slots=True)
 class SatelliteSource:
-    """Ephemeris lookup (NavData or a mapping PRN → ephemeris) with a per-PRN cache."""
+    """Ephemeris lookup (NavData, or a mapping PRN → ephemeris such as what a cold-started
+    receiver has decoded so far, optionally with an ``iono`` attribute) with a per-PRN cache;
+    a PRN without an ephemeris is looked up again at the next call (it may be decoded by then)."""
 
     nav: NavData | Mapping
     _cache: dict = field(default_factory=dict)
@@ -117,7 +119,7 @@ class SatelliteSource:
     def ephemeris(self, prn: int, t_gps_s: float):
         """The ephemeris for ``prn`` at ``t_gps_s``, or None when there is none."""
         hit = self._cache.get(prn)
-        if hit is not None and abs(t_gps_s - hit[1]) < _EPH_REFRESH_S:
+        if hit is not None and hit[0] is not None and abs(t_gps_s - hit[1]) < _EPH_REFRESH_S:
             return hit[0]
         eph = None
         if isinstance(self.nav, NavData):
@@ -168,7 +170,7 @@ class SatelliteSource:
             and self.nav.iono_beta is not None
         ):
             return self.nav.iono_alpha, self.nav.iono_beta
-        return None
+        return None if isinstance(self.nav, NavData) else getattr(self.nav, "iono", None)
 
 
 @dataclass(slots=True)
