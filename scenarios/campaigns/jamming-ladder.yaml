@@ -1,7 +1,8 @@
 # Jamming ladder on the open-sky kart (the thesis' jamming experiment): a 2 MHz wideband jammer
 # from 25 s to the end of a 60-s hot-start run, at three levels calibrated for C/N0 drops of about
 # 5 / 12 / 20 dB, through every receiver mode; scored over the jammed interval (from 26 s, once the
-# 1-s C/N0 estimates have seen the jammer).
+# 1-s C/N0 estimates have seen the jammer). Free-inertial coasting is a valid fix only 1.5 s after
+# the last GNSS update (fusion max_inertial_coast_s); odometer/camera aiding keeps tc-ms / utc-ms valid.
 #   .venv/bin/python bench/jamming_ladder.py            # synthesizes once, prints the table
 #   replaybench campaign scenarios/campaigns/jamming-ladder.yaml --out out/ladder   # the same cells
 name: jamming-ladder

@@ -3,7 +3,9 @@
 visual) turns them and the recording's sensor logs into the fixes.
 
 During a GNSS outage the scalar receiver still emits its epochs (without observations); the
-navigator then coasts on the INS and the aiding sensors, so the fix stays available."""
+navigator then coasts on the INS and the aiding sensors. A fix stays valid through the outage while
+odometer / visual updates keep arriving (``tc-ms``); free inertial coasting is valid only for
+``TcConfig.max_inertial_coast_s`` after the last accepted GNSS update (``TcNavigator.fix_validity``)."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ from replaybench.core.records import IqBlock
 from replaybench.receiver.fusion.tc import TcNavigator
 from replaybench.receiver.scalar import EpochOutput, ScalarReceiver
 
-__all__ = ["CoupledReceiver", "SensorFeed", "follow_steering", "sensor_batches"]
+__all__ = ["CoupledReceiver", "SensorFeed", "follow_steering", "sensor_batches", "invalid_reason"]
 
 LOOKAHEAD_S = 1.0  # sensor rows are read this far beyond each GNSS epoch
 
@@ -67,6 +69,13 @@ def follow_steering(navigator: TcNavigator, ep: EpochOutput) -> None:
         navigator.shift_clock(-float(ep.fix.clock_bias_m))
 
 
+def invalid_reason(navigator: TcNavigator, ep: EpochOutput) -> str:
+    """Why a navigator fix is not valid: its own reason once initialised, else the scalar one's."""
+    if navigator.initialised and navigator.invalid_reason:
+        return navigator.invalid_reason
+    return ep.reason or "navigation filter not initialised"
+
+
 class CoupledReceiver:
     """``process_block(IqBlock) -> list[EpochOutput]`` like the scalar receiver, with the fix of
     every epoch replaced by the navigator's."""
@@ -84,7 +93,7 @@ class CoupledReceiver:
             fix = self.nav.process_epoch(ep.t_gps_s, ep.observations, ep.fix)
             follow_steering(self.nav, ep)
             self.n_fused += int(self.nav.initialised)
-            reason = "" if fix.valid else (ep.reason or "navigation filter not initialised")
+            reason = "" if fix.valid else invalid_reason(self.nav, ep)
             out.append(EpochOutput(ep.t_gps_s, fix, reason, ep.observations, ep.channels))
         return out
 

@@ -70,6 +70,10 @@ _REST_KEEP_S = 60.0  # levelling and gyro bias use at most the last minute at re
 _REST_GYRO_SIGMA_RADPS = (
     5.0e-5  # gyro bias left after the rest estimate: drift, Earth-rate projection [rad/s]
 )
+_GNSS_KINDS = frozenset({"pr", "prr", "cprr"})  # rows that make a solution a GNSS(-aided) one
+# aiding rows that observe the speed along the track, i.e. bound the dead-reckoning drift; NHC, ZARU
+# and visual heading change only constrain the lateral/vertical velocity and the attitude
+_DR_AIDING_KINDS = frozenset({"odometer", "zupt", "visual_translation"})
 
 
 class TcConfig(BaseModel):
@@ -102,6 +106,10 @@ class TcConfig(BaseModel):
     initial_heading_deg: float | None = Field(None, ge=-360.0, le=360.0)  # known heading: start at once
     wls: PvtConfig = PvtConfig()  # the SPP used before the filter is initialised
     valid_sigma_h_m: float = Field(25.0, gt=0.0)  # a fix is valid while the horizontal 1σ is below
+    # ... and while it is not free inertial: a GNSS update accepted within this (about one 1-Hz epoch),
+    max_inertial_coast_s: float = Field(1.5, ge=0.0)
+    # ... or (multi-sensor modes) an odometer / ZUPT / visual-translation update within this
+    max_aiding_age_s: float = Field(2.0, ge=0.0)
     clock_jump_m: float = Field(1000.0, gt=0.0)  # a common pseudorange step above this is a clock jump
     clock_jump_spread_m: float = Field(100.0, gt=0.0)  # ... when all innovations agree within this
     use_carrier_rate: bool = True  # time-differenced carrier phase rows (fusion.carrier_rate)
@@ -198,6 +206,9 @@ class TcNavigator:
         self._x0: np.ndarray | None = None
         self._carrier = CarrierRateRows(config.carrier_rate_sigma_mps)
         self._disp = np.zeros(3)  # nominal displacement since the last GNSS epoch [m]
+        self.t_last_gnss_s = -np.inf  # state time of the last accepted GNSS row
+        self.t_last_aiding_s = -np.inf  # ... of the last accepted odometer / ZUPT / visual-translation row
+        self.invalid_reason = ""  # why the last output fix is not valid ("" when it is)
 
     # ------------------------------------------------------------------ feeding
     def add_sensor(self, topic: str, rows: np.ndarray) -> None:
@@ -379,6 +390,7 @@ class TcNavigator:
         P0 = self._initial_covariance(lat, lon, gyro_sigma, pos_sigma)
         self.kf = ErrorStateEkf(P0, gate_nis=self._gate)
         self._t_prop = t
+        self.t_last_gnss_s = t  # the filter starts from this epoch's GNSS fix
         self.aid.start(t)
         self._refresh_ned()
         _LOG.debug("tc initialised at %.3f s: yaw %.1f deg, %d rest IMU rows", t, np.degrees(yaw), n_rest)
@@ -463,8 +475,36 @@ class TcNavigator:
         self._propagate()
         res = self.kf.update(block.innovation, block.H, block.r_var)
         if np.any(res.accepted):
+            kinds = {block.kinds[i] for i in np.flatnonzero(res.accepted)}
+            if kinds & _GNSS_KINDS:
+                self.t_last_gnss_s = self.ins.t_gps_s
+            if kinds & _DR_AIDING_KINDS:
+                self.t_last_aiding_s = self.ins.t_gps_s
             self._correct(res.dx)
         return res.accepted
+
+    def fix_validity(self, t_gps_s: float, sigma_h_m: float) -> tuple[bool, str]:
+        """Is the solution at ``t_gps_s`` a positioning fix? Horizontal σ within ``valid_sigma_h_m``
+        and either a GNSS update accepted within ``max_inertial_coast_s`` or (multi-sensor) a
+        speed-observing aiding update within ``max_aiding_age_s``; free-inertial coasting is dead
+        reckoning, not a fix (docs/fusion.md, "Fix validity"). Returns (valid, reason if not)."""
+        c = self.cfg
+        why = []
+        gnss_age_s = t_gps_s - self.t_last_gnss_s
+        aid_age_s = t_gps_s - self.t_last_aiding_s
+        aided = self.multisensor and aid_age_s <= c.max_aiding_age_s + _TOL_S
+        if not (gnss_age_s <= c.max_inertial_coast_s + _TOL_S or aided):
+            coast = f"inertial coasting {gnss_age_s:.1f} s without GNSS"
+            if self.multisensor:
+                coast += (
+                    f" and {aid_age_s:.1f} s without odometer/visual aiding"
+                    if np.isfinite(aid_age_s)
+                    else " and without odometer/visual aiding"
+                )
+            why.append(coast)
+        if not sigma_h_m <= c.valid_sigma_h_m:
+            why.append(f"horizontal sigma {sigma_h_m:.1f} m above valid_sigma_h_m {c.valid_sigma_h_m:g} m")
+        return not why, "; ".join(why)
 
     def _correct(self, dx: np.ndarray) -> None:
         yaw0 = self._yaw()
@@ -515,6 +555,7 @@ class TcNavigator:
         pos = self.ins.pos_ecef_m + self.ins.vel_ecef_mps * (t - self.ins.t_gps_s)
         r = self._ned[:2]
         sigma_h = float(np.sqrt(np.trace(r @ self.kf.P[POS, POS] @ r.T)))
+        valid, self.invalid_reason = self.fix_validity(t, sigma_h)
         pr = [i for i, k in enumerate(block.kinds) if k == "pr" and used[i]]
         prns = tuple(block.prns[i] for i in pr)
         pdop = hdop = vdop = float("nan")
@@ -538,7 +579,7 @@ class TcNavigator:
             self.clock.bias_gps_m,
             self.clock.drift_mps,
             len(prns),
-            sigma_h <= self.cfg.valid_sigma_h_m,
+            valid,
             pdop,
             hdop,
             vdop,

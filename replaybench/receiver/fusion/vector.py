@@ -23,15 +23,18 @@ estimates of variance (1/(2Tc))(1 + 1/(2Tc)) rad² over T).
 
 Exclusion: a channel's measurement is not used while its PLL phase-error variance exceeds the
 value of the thermal-jitter formula σ²_φ = (B_n/c)(1 + 1/(2Tc)) rad² (REFERENCE.md) at
-``exclusion_cn0_dbhz`` (35 dB-Hz) for the configured B_n and T; the tracking loop may pass a
-measured variance, otherwise it is computed from the channel's C/N0. Excluded channels keep
-receiving NCO commands from the INS-propagated filter, so they stay aligned through outages and
-resume without re-acquisition."""
+``exclusion_cn0_dbhz`` (35 dB-Hz) for the scalar loop's B_n and T (15 Hz, 1 ms: 5.49e-3 rad²).
+By default (``phase_variance_source`` = "cn0") the variance is the formula at the channel's
+measured C/N0 with B_n = ``pll_bw_hz`` and the period's T; with "loop" the tracking loop passes the
+variance it measures on its own discriminator outputs (``measured_loop_phase_variance_rad2``).
+Excluded channels keep receiving NCO commands from the INS-propagated filter, so they stay aligned
+through outages and resume without re-acquisition."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -57,6 +60,7 @@ __all__ = [
     "NcoCommand",
     "VectorTracker",
     "pll_phase_variance_rad2",
+    "measured_loop_phase_variance_rad2",
     "dll_single_variance_chip2",
     "fll_single_variance_hz2",
     "CHIP_M",
@@ -72,6 +76,24 @@ def pll_phase_variance_rad2(cn0_dbhz, pll_bw_hz: float, integration_s: float) ->
     """PLL thermal phase-error variance σ²_φ = (B_n/c)(1 + 1/(2Tc)) [rad²] (REFERENCE.md)."""
     c = 10.0 ** (np.asarray(cn0_dbhz, dtype=float) / 10.0)
     return pll_bw_hz / c * (1.0 + 1.0 / (2.0 * integration_s * c))
+
+
+def measured_loop_phase_variance_rad2(
+    phase_errors_rad: np.ndarray, loop_bw_hz: float, integration_s: float
+) -> float:
+    """The phase-error variance of a PLL measured from its own discriminator outputs [rad²]:
+    s²·g/(1 + g) + m², g = 2·B_n·T, with s² and m the sample variance and mean of the last outputs
+    (Costas atan(Q/I), one per integration T). Each output is d = e + n: the loop's phase error e
+    over the interval plus the discriminator noise n of variance σ²_n = (1/(2Tc))(1 + 1/(2Tc)), and
+    e is independent of that interval's n (the loop corrects afterwards). A loop of noise bandwidth
+    B_n has var(e) = g·σ²_n (the relation that makes the thermal jitter (B_n/c)(1 + 1/(2Tc))), so
+    var(d) = (1 + g)·σ²_n and var(e) = var(d)·g/(1 + g). The mean is the loop's static
+    (dynamic-stress) phase error, counted in full."""
+    e = np.asarray(phase_errors_rad, dtype=float)
+    if e.size < 2:
+        return float("nan")
+    g = 2.0 * loop_bw_hz * integration_s
+    return float(np.var(e, ddof=1) * g / (1.0 + g) + np.mean(e) ** 2)
 
 
 def dll_single_variance_chip2(cn0_dbhz, integration_s: float, spacing_chips: float) -> np.ndarray:
@@ -97,6 +119,12 @@ class VectorConfig(BaseModel):
     pll_bw_hz: float = Field(15.0, gt=0.0, le=100.0)  # B_n of the exclusion threshold
     threshold_integration_s: float = Field(1e-3, gt=0.0, le=0.1)  # T of the exclusion threshold
     exclusion_cn0_dbhz: float = Field(35.0, ge=0.0, le=60.0)
+    # the tracking loop's phase-error variance: "cn0" = the thermal-jitter formula at the channel's
+    # measured C/N0; "loop" = measured on the channel's own Costas discriminator outputs
+    # (``measured_loop_phase_variance_rad2``; on IQ it is dominated by the vector carrier commands'
+    # jitter and excludes every channel even on a clean signal, docs/fusion.md)
+    phase_variance_source: Literal["cn0", "loop"] = "cn0"
+    phase_variance_window_s: float = Field(0.5, gt=0.0, le=10.0)  # discriminator outputs used (on IQ)
     early_late_chips: float = Field(1.0, gt=0.0, lt=2.0)  # D, early-to-late spacing
     pr_floor_sigma_m: float = Field(0.5, ge=0.0)  # added to the discriminator noise (multipath etc.)
     prr_floor_sigma_mps: float = Field(0.02, ge=0.0)
@@ -227,7 +255,7 @@ class VectorTracker:
 
     def _accumulate(self, ch: _Channel, r: ChannelResidual) -> None:
         var = r.phase_error_var_rad2
-        if var is None:
+        if var is None or self.cfg.phase_variance_source == "cn0":
             var = float(pll_phase_variance_rad2(r.cn0_dbhz, self.cfg.pll_bw_hz, r.integration_s))
         ch.excluded = not (np.isfinite(var) and var <= self._threshold)
         if ch.excluded:

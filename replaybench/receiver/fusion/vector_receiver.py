@@ -23,16 +23,17 @@ at every grid point, for every vector channel:
   loop, so carrier phase observables stay available while the signal is strong.
 
 Vector channels never declare loss of lock (their ``lost_lock_s`` is infinite): through a jamming
-interval or a blockage the tracker excludes their residuals (phase-error variance from C/N0 above
-the 35 dB-Hz threshold) and keeps driving their NCOs from the INS-propagated filter, so tracking
-resumes without re-acquisition. Limits: satellites not in bit-synchronised tracking at hand-over
-stay scalar and do not feed the navigator any more; no acquisition of new satellites after the
-hand-over; the channels' integration periods are not aligned on the common grid (each channel
-closes its 20-ms interval at its own bit edge), so a command applies from up to one code period
-late."""
+interval or a blockage the tracker excludes their residuals (phase-error variance above the 35
+dB-Hz threshold: from C/N0, or measured on the channel's discriminator outputs) and keeps driving
+their NCOs from the INS-propagated filter, so tracking resumes without re-acquisition. Limits:
+satellites not in bit-synchronised tracking at hand-over stay scalar and do not feed the navigator
+any more; no acquisition of new satellites after the hand-over; the channels' integration periods
+are not aligned on the common grid (each channel closes its 20-ms interval at its own bit edge),
+so a command applies from up to one code period late."""
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import logging
 import math
@@ -44,9 +45,15 @@ from replaybench.core.constants import C_MPS, CA_CHIP_RATE_HZ, F_L1_HZ
 from replaybench.core.errors import ConfigError
 from replaybench.core.records import IqBlock, Observation
 from replaybench.kernels import track_kernels as tk
-from replaybench.receiver.fusion.coupled import LOOKAHEAD_S, SensorFeed, follow_steering
+from replaybench.receiver.fusion.coupled import LOOKAHEAD_S, SensorFeed, follow_steering, invalid_reason
 from replaybench.receiver.fusion.gnss_updates import gnss_measurements
-from replaybench.receiver.fusion.vector import ChannelResidual, NcoCommand, UltraTightFilter, VectorTracker
+from replaybench.receiver.fusion.vector import (
+    ChannelResidual,
+    NcoCommand,
+    UltraTightFilter,
+    VectorTracker,
+    measured_loop_phase_variance_rad2,
+)
 from replaybench.receiver.scalar import EpochOutput, ScalarReceiver
 from replaybench.receiver.tracking.channel import Channel, ChannelMode
 from replaybench.receiver.tracking.lock_detectors import tracking_cn0_dbhz
@@ -83,6 +90,8 @@ class VectorChannel:
     cmd: NcoCommand | None = None  # command of the period that is running
     fast_cn0: float = math.nan  # short C/N0 estimate [dB-Hz] and grid points until its refresh
     fast_age: int = 0
+    # Costas discriminator outputs [rad] of the last closed intervals (phase-error variance)
+    phase_errs: collections.deque = dataclasses.field(default_factory=collections.deque)
 
 
 class VectorReceiver:
@@ -118,6 +127,10 @@ class VectorReceiver:
         self.n_fused = 0
         self.n_valid = 0
         self.n_vector_steps = 0
+        vcfg = filt.config
+        self._n_phase = max(2, int(round(vcfg.phase_variance_window_s / self.period_s)))
+        self._loop_bw_hz = scalar.cfg.tracking.pll_bw_narrow_hz  # the channel PLL after bit sync
+        self._phase_source = vcfg.phase_variance_source
 
     # ---------------------------------------------------------------- public
     def process_block(self, block: IqBlock) -> list[EpochOutput]:
@@ -159,7 +172,7 @@ class VectorReceiver:
                     self._t_init_s = ep.t_gps_s
                 if fix.valid and ep.t_gps_s - self._t_init_s >= self.engage_after_s:
                     self._ready = True
-            reason = "" if fix.valid else (ep.reason or "navigation filter not initialised")
+            reason = "" if fix.valid else invalid_reason(nav, ep)
             out.append(EpochOutput(ep.t_gps_s, fix, reason, ep.observations, ep.channels))
         return out
 
@@ -205,7 +218,9 @@ class VectorReceiver:
             ch = sc.channels[i]
             ch.cfg = ch.cfg.model_copy(update={"lost_lock_s": math.inf})
             sc.params[i, tk.P_DLL_K] = 0.0
-            self.vch[prn] = VectorChannel(i, float(ch.hist[-1, tk.O_EPOCH]))
+            self.vch[prn] = VectorChannel(
+                i, float(ch.hist[-1, tk.O_EPOCH]), phase_errs=collections.deque(maxlen=self._n_phase)
+            )
         self.t_engaged_s = t
         self._next_grid = sample
         _LOG.info("vector tracking engaged at %.3f s on PRNs %s", t, sorted(idx))
@@ -248,7 +263,8 @@ class VectorReceiver:
             else c
             for c in ep.channels
         ]
-        reason = "" if fix.valid else "vector filter solution not valid (sigma above the limit)"
+        why = self.filt.navigator.invalid_reason or "solution not valid"
+        reason = "" if fix.valid else f"vector tracking: {why}"
         return EpochOutput(ep.t_gps_s, fix, reason, ep.observations, status)
 
     def _step(self, sample: int, first: bool) -> None:
@@ -299,6 +315,7 @@ class VectorReceiver:
         if before >= 0:
             prev = self._interval(vc, cum, int(closes[-3]) if closes.size >= 3 else -1, before)
         code_err = _CODE_SIGN * float(new[last, tk.O_DLL_ERR])
+        vc.phase_errs.extend(2.0 * math.pi * new[closes, tk.O_PLL_ERR])
         vc.prev = cur
         vc.acc_i, vc.acc_q, vc.acc_f = cum[-1] - cum[last]
         vc.acc_n = new.shape[0] - last - 1
@@ -306,7 +323,18 @@ class VectorReceiver:
             return None
         gap_s = 0.5 * (prev[3] + cur[3]) * 1e-3
         f_in = carrier_error_hz(prev[:2], cur[:2], gap_s) + 0.5 * (prev[2] + cur[2])
-        return ChannelResidual(code_err, f_in - vc.cmd.carrier_freq_hz, self._cn0(ch, vc), cur[3] * 1e-3)
+        t_int_s = cur[3] * 1e-3
+        return ChannelResidual(
+            code_err, f_in - vc.cmd.carrier_freq_hz, self._cn0(ch, vc), t_int_s, self._phase_var(vc, t_int_s)
+        )
+
+    def _phase_var(self, vc: VectorChannel, t_int_s: float) -> float | None:
+        """The channel PLL's phase-error variance measured on its last discriminator outputs
+        (``vector.measured_loop_phase_variance_rad2``; B_n = tracking.pll_bw_narrow_hz); None until
+        ``phase_variance_window_s`` of outputs have been seen (the tracker then uses C/N0)."""
+        if self._phase_source != "loop" or len(vc.phase_errs) < self._n_phase:
+            return None
+        return measured_loop_phase_variance_rad2(np.fromiter(vc.phase_errs, float), self._loop_bw_hz, t_int_s)
 
     @staticmethod
     def _interval(

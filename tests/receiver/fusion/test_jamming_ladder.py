@@ -1,6 +1,8 @@
 """The strong level of the jamming ladder (scenarios/campaigns/jamming-ladder.yaml): wideband
 jamming that drops C/N0 by about 20 dB from 25 s to the end of the 60-s kart run. GNSS-only has no
-fix over the jammed interval; ultra-tight vector tracking with odometer and camera keeps every fix
+fix over the jammed interval; `tc` and `utc` (GNSS/INS) coast on the INS alone, which is not a fix
+after ``max_inertial_coast_s`` (at most the first jammed epoch counts, while the 1-s C/N0 estimates
+still see the clear signal); ultra-tight vector tracking with odometer and camera keeps every fix
 with HPE95 ≤ 20 m (the thesis: 100 %, 17 m). The whole ladder is bench/jamming_ladder.py."""
 
 import json
@@ -11,7 +13,7 @@ import pytest
 
 from replaybench.campaign.planner import plan_campaign
 from replaybench.campaign.spec import load_campaign
-from replaybench.pipeline.results import read_result_channels
+from replaybench.pipeline.results import read_result_channels, read_result_topic
 from replaybench.pipeline.run import run_spec
 from replaybench.pipeline.stages import impair_stage, synth_stage
 
@@ -37,23 +39,29 @@ def _cn0_drop_db(result_mcap: Path, t0_gps_s: float, jam_start_s: float) -> floa
 
 
 @pytest.mark.slow
-def test_strong_jamming_utc_ms_keeps_every_fix_while_scalar_has_none(tmp_path):
+def test_strong_jamming_only_utc_ms_keeps_its_fixes(tmp_path):
     cells = _cells("strong")
     spec = cells["utc-ms"]
     clean, jammed = tmp_path / "clean.mcap", tmp_path / "strong.mcap"
     synth_stage(spec.model_copy(update={"impairments": []}), clean, lambda f: None)
     impair_stage(clean, jammed, spec.impairments, spec.seed, lambda f: None)
     res = {}
-    for mode in ("scalar", "utc-ms"):
+    for mode in ("scalar", "tc", "utc", "utc-ms"):
         run = cells[mode].model_copy(update={"scenario": None, "recording": str(jammed), "impairments": [],
                                              "base_dir": None})
         res[mode] = run_spec(run, tmp_path / mode)
     window = spec.score["window_s"]
     sc = res["scalar"].metrics
     assert sc["n_valid"] == 0 and sc["n_expected"] == window[1] - window[0]
+    t0_gps_s = json.loads((res["utc-ms"].run_dir / "metrics.json").read_text())["t0_gps_s"]
+    for mode in ("tc", "utc"):  # free-inertial coasting is not counted as a fix
+        m = res[mode].metrics
+        assert m["n_valid"] <= 1 and m["n_expected"] == window[1] - window[0]
+        fixes = read_result_topic(res[mode].files["result_mcap"], "/rx/fix")
+        late = [f for f in fixes if f["t_gps_s"] - t0_gps_s >= window[0] + 2]
+        assert late and all(not f["valid"] and "inertial coasting" in f["reason"] for f in late)
     m = res["utc-ms"].metrics
     assert m["availability_pct"] == 100.0 and m["hpe_p95_m"] <= 20.0
     # the C/N0 drop, measured on the vector channels' own log (they keep reporting through the jammer)
-    t0_gps_s = json.loads((res["utc-ms"].run_dir / "metrics.json").read_text())["t0_gps_s"]
     drop = _cn0_drop_db(res["utc-ms"].files["result_mcap"], t0_gps_s, spec.impairments[0]["start_s"])
     assert -23.0 <= drop <= -17.0
