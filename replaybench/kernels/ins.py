@@ -12,7 +12,7 @@ from replaybench.kernels.config import JIT_EXACT
 __all__ = ["mechanize_kernel"]
 
 _OMEGA = 7.2921151467e-5  # WGS-84 Earth rotation rate [rad/s] (core.constants.OMEGA_E_DOT_RADPS)
-_MU = 3.986004418e14  # WGS-84 GM [m^3/s^2] (fusion.gravity.MU_WGS84_M3PS2)
+_MU = 3.986004418e14  # WGS-84 GM [m^3/s^2] (core.gravity.MU_WGS84_M3PS2)
 _J2 = 1.082627e-3  # WGS-84 J2 [-]
 _A = 6378137.0  # WGS-84 semi-major axis [m]
 

@@ -2,7 +2,7 @@
 
 Truth: row k, stamped t_k = t0 + k / rate_hz, holds the mean specific force f_b and mean
 angular rate ω_ib_b over (t_{k−1}, t_k]. They come from the exact inverse of the ECEF
-mechanization (``replaybench.receiver.fusion.ins.imu_increments_from_truth``) applied to the
+mechanization (``imu_increments_from_truth`` below) applied to the
 trajectory's attitude DCMs, velocities and positions at consecutive epochs, so gravity
 (J2 + centrifugal) and Earth rotation (ω_ib = ω_ie + ω_eb) are included and mechanizing the
 noise-free rows reproduces the trajectory.
@@ -22,12 +22,16 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.signal import lfilter
 
+from replaybench.core.constants import OMEGA_E_DOT_RADPS
+from replaybench.core.errors import ConfigError
+from replaybench.core.gravity import gravity_ecef
+from replaybench.core.rotations import OMEGA_IE_E_RADPS, rot_z, so3_exp, so3_log
 from replaybench.core.sensors import IMU_DTYPE
 from replaybench.dsp.allan import gm_sigma_for_bias_instability
-from replaybench.receiver.fusion.ins import imu_increments_from_truth
 from replaybench.synth.trajectory import Trajectory
 
-__all__ = ["ImuErrorModel", "IMU_GRADES", "ImuConfig", "ImuSimulator", "true_imu", "G0_MPS2"]
+__all__ = ["ImuErrorModel", "IMU_GRADES", "ImuConfig", "ImuSimulator", "true_imu", "G0_MPS2",
+           "imu_increments_from_truth"]
 
 G0_MPS2 = 9.80665  # standard gravity, for µg conversions [m/s^2]
 _DPH = np.pi / 180.0 / 3600.0  # 1 deg/h in rad/s
@@ -184,3 +188,24 @@ class ImuSimulator:
         return {"accel_bias_mps2": self.accel.turn_on + self.accel.gm,
                 "gyro_bias_radps": self.gyro.turn_on + self.gyro.gm,
                 "accel_scale": self.accel.scale.copy(), "gyro_scale": self.gyro.scale.copy()}
+
+
+def imu_increments_from_truth(
+    pos_ecef_m: np.ndarray, vel_ecef_mps: np.ndarray, C_b_e: np.ndarray, dt_s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse mechanization: true states at N+1 epochs → mean f_b [m/s^2] and ω_ib_b [rad/s] of
+    the N intervals, shapes (N, 3), such that ``mechanize`` reproduces the velocity and attitude
+    exactly (the equations of ``receiver.fusion.ins.ins_step``). pos, vel (N+1, 3),
+    C_b_e (N+1, 3, 3), dt (N,)."""
+    dt = np.asarray(dt_s, dtype=float)
+    if pos_ecef_m.shape[0] != dt.size + 1:
+        raise ConfigError(f"need N+1 = {dt.size + 1} truth epochs for N intervals, got {pos_ecef_m.shape[0]}")
+    c0, c1 = C_b_e[:-1], C_b_e[1:]
+    e = np.swapaxes(c0, -1, -2) @ rot_z(OMEGA_E_DOT_RADPS * dt) @ c1
+    dth = so3_log(e)
+    c_mid = rot_z(-0.5 * OMEGA_E_DOT_RADPS * dt) @ c0 @ so3_exp(0.5 * dth)
+    v0 = vel_ecef_mps[:-1]
+    g = gravity_ecef(pos_ecef_m[:-1] + 0.5 * dt[:, None] * v0)
+    dv_e = vel_ecef_mps[1:] - v0 - (g - 2.0 * np.cross(OMEGA_IE_E_RADPS, v0)) * dt[:, None]
+    dv_b = np.einsum("nji,nj->ni", c_mid, dv_e)
+    return dv_b / dt[:, None], dth / dt[:, None]

@@ -26,13 +26,13 @@ from scipy.interpolate import CubicSpline, make_smoothing_spline
 
 from replaybench.core.errors import ConfigError, InputFormatError
 from replaybench.core.frames import ecef_to_geodetic, geodetic_to_ecef, rot_ecef_to_enu
-from replaybench.core.sensors import REFERENCE_DTYPE
-from replaybench.receiver.fusion.rotations import (
+from replaybench.core.rotations import (
     OMEGA_IE_E_RADPS,
     dcm_to_euler,
     ned_to_ecef_dcm,
     so3_log,
 )
+from replaybench.core.sensors import REFERENCE_DTYPE
 from replaybench.synth.path import (
     DT_PROFILE_S,
     MotionLimits,

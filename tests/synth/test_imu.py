@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from replaybench.core.gravity import gravity_ecef
+from replaybench.core.rotations import OMEGA_IE_E_RADPS
 from replaybench.core.sensors import IMU_DTYPE
 from replaybench.dsp.allan import FLICKER_FLOOR_RATIO, overlapping_adev
-from replaybench.receiver.fusion.gravity import gravity_ecef
-from replaybench.receiver.fusion.rotations import OMEGA_IE_E_RADPS
 from replaybench.synth.imu import G0_MPS2, ImuConfig, ImuSimulator, true_imu
 from replaybench.synth.trajectory import KartLoopConfig, StaticConfig, UrbanGridConfig
 

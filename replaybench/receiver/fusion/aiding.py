@@ -26,11 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from replaybench.core.rotations import OMEGA_IE_E_RADPS
 from replaybench.core.sensors import ODOMETER_DTYPE, VISUAL_DTYPE
 from replaybench.receiver.fusion.error_model import ATT, BG, N_STATES, VEL, skew3
 from replaybench.receiver.fusion.gnss_updates import MeasurementBlock
 from replaybench.receiver.fusion.ins import InsState
-from replaybench.receiver.fusion.rotations import OMEGA_IE_E_RADPS
 
 __all__ = [
     "body_velocity_rows",

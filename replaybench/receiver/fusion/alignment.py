@@ -14,8 +14,8 @@ import numpy as np
 
 from replaybench.core.errors import ConfigError, InputFormatError
 from replaybench.core.frames import ecef_to_geodetic
+from replaybench.core.rotations import euler_to_dcm, ned_to_ecef_dcm
 from replaybench.receiver.fusion.ins import InsState
-from replaybench.receiver.fusion.rotations import euler_to_dcm, ned_to_ecef_dcm
 
 __all__ = ["AlignmentResult", "level", "gyrocompass", "align_static", "initial_state"]
 

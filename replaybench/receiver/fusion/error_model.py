@@ -35,8 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from replaybench.core.constants import OMEGA_E_DOT_RADPS
-from replaybench.receiver.fusion.gravity import MU_WGS84_M3PS2
-from replaybench.receiver.fusion.rotations import OMEGA_IE_E_RADPS, skew
+from replaybench.core.gravity import MU_WGS84_M3PS2
+from replaybench.core.rotations import OMEGA_IE_E_RADPS, skew
 
 __all__ = [
     "N_STATES",

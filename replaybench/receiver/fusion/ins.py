@@ -12,9 +12,9 @@ mean specific force f_b and angular rate ω_ib_b over (t_{k-1}, t_k]; the increm
 
 The attitude update is exact for any Δθ (no small-angle truncation); C̄ rotates the velocity
 increment by the mid-interval attitude, which is the second-order sculling-free form for
-smooth motion. ``imu_increments_from_truth`` solves the same equations for Δθ and Δv given a
-true trajectory, so the noise-free simulated IMU is reproduced by this mechanization to
-rounding plus the O(τ³) trapezoidal position error (docs/sensors.md).
+smooth motion. ``synth.imu.imu_increments_from_truth`` solves the same equations for Δθ and Δv
+given a true trajectory, so the noise-free simulated IMU is reproduced by this mechanization to
+rounding plus the O(τ³) trapezoidal position error (docs/sensors.md; test_ins.py).
 
 ``mechanize`` runs many steps in the numba kernel ``replaybench.kernels.ins.mechanize_kernel``;
 ``mechanize_reference`` is its numpy twin (same arguments, same results within 1e-9 m)."""
@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from replaybench.core.constants import OMEGA_E_DOT_RADPS
-from replaybench.core.errors import ConfigError, InputFormatError
-from replaybench.receiver.fusion.gravity import gravity_ecef
-from replaybench.receiver.fusion.rotations import OMEGA_IE_E_RADPS, rot_z, so3_exp, so3_log
+from replaybench.core.errors import InputFormatError
+from replaybench.core.gravity import gravity_ecef
+from replaybench.core.rotations import OMEGA_IE_E_RADPS, rot_z, so3_exp
 
 __all__ = [
     "InsState",
@@ -38,7 +38,6 @@ __all__ = [
     "ins_step",
     "mechanize_reference",
     "mechanize",
-    "imu_increments_from_truth",
 ]
 
 
@@ -174,23 +173,3 @@ def mechanize(
     t = np.asarray(t_gps_s, dtype=float)
     final = InsState(float(t[-1]), pos[-1].copy(), vel[-1].copy(), dcm[-1].copy())
     return final, InsTrack(t.copy(), pos, vel, dcm)
-
-
-def imu_increments_from_truth(
-    pos_ecef_m: np.ndarray, vel_ecef_mps: np.ndarray, C_b_e: np.ndarray, dt_s: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Inverse mechanization: true states at N+1 epochs → mean f_b [m/s^2] and ω_ib_b [rad/s] of
-    the N intervals, shapes (N, 3), such that ``mechanize`` reproduces the velocity and attitude
-    exactly (module docstring). pos, vel (N+1, 3), C_b_e (N+1, 3, 3), dt (N,)."""
-    dt = np.asarray(dt_s, dtype=float)
-    if pos_ecef_m.shape[0] != dt.size + 1:
-        raise ConfigError(f"need N+1 = {dt.size + 1} truth epochs for N intervals, got {pos_ecef_m.shape[0]}")
-    c0, c1 = C_b_e[:-1], C_b_e[1:]
-    e = np.swapaxes(c0, -1, -2) @ rot_z(OMEGA_E_DOT_RADPS * dt) @ c1
-    dth = so3_log(e)
-    c_mid = rot_z(-0.5 * OMEGA_E_DOT_RADPS * dt) @ c0 @ so3_exp(0.5 * dth)
-    v0 = vel_ecef_mps[:-1]
-    g = gravity_ecef(pos_ecef_m[:-1] + 0.5 * dt[:, None] * v0)
-    dv_e = vel_ecef_mps[1:] - v0 - (g - 2.0 * np.cross(OMEGA_IE_E_RADPS, v0)) * dt[:, None]
-    dv_b = np.einsum("nji,nj->ni", c_mid, dv_e)
-    return dv_b / dt[:, None], dth / dt[:, None]

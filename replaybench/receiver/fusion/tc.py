@@ -25,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from replaybench.core.errors import ConfigError
 from replaybench.core.frames import ecef_to_geodetic, rot_ecef_to_enu
 from replaybench.core.records import Fix, Observation
+from replaybench.core.rotations import OMEGA_IE_E_RADPS, so3_exp
 from replaybench.core.sensors import IMU_DTYPE
 from replaybench.receiver.config import PvtConfig
 from replaybench.receiver.fusion import aiding
@@ -58,7 +59,6 @@ from replaybench.receiver.fusion.gnss_updates import (
     stack_blocks,
 )
 from replaybench.receiver.fusion.ins import ImuCorrection, InsState, mechanize
-from replaybench.receiver.fusion.rotations import OMEGA_IE_E_RADPS, so3_exp
 
 __all__ = ["TcConfig", "TcNavigator", "tc_config_from", "build_tc", "build_tc_ms"]
 

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from replaybench.core.frames import geodetic_to_ecef
+from replaybench.core.rotations import OMEGA_IE_E_RADPS, euler_to_dcm, ned_to_ecef_dcm, so3_exp
 from replaybench.receiver.fusion import aiding
 from replaybench.receiver.fusion.error_model import ATT, BG, N_STATES, VEL
 from replaybench.receiver.fusion.ins import InsState, ins_step
-from replaybench.receiver.fusion.rotations import OMEGA_IE_E_RADPS, euler_to_dcm, ned_to_ecef_dcm, so3_exp
 
 LAT, LON = 60.17, 24.94
 

@@ -4,9 +4,9 @@ import pytest
 from replaybench.core.constants import OMEGA_E_DOT_RADPS
 from replaybench.core.errors import InputFormatError
 from replaybench.core.frames import geodetic_to_ecef, rot_ecef_to_ned
+from replaybench.core.gravity import gravity_ecef
+from replaybench.core.rotations import euler_to_dcm
 from replaybench.receiver.fusion.alignment import align_static, gyrocompass, initial_state, level
-from replaybench.receiver.fusion.gravity import gravity_ecef
-from replaybench.receiver.fusion.rotations import euler_to_dcm
 from replaybench.synth.imu import ImuConfig, ImuSimulator
 from replaybench.synth.trajectory import StaticConfig
 

@@ -9,6 +9,8 @@ import pytest
 
 from replaybench.core.errors import ConfigError
 from replaybench.core.frames import geodetic_to_ecef
+from replaybench.core.gravity import gravity_ecef
+from replaybench.core.rotations import euler_to_dcm, ned_to_ecef_dcm, so3_exp, so3_log
 from replaybench.receiver.fusion.ekf import ErrorStateEkf, chi2_gate_threshold, discretize
 from replaybench.receiver.fusion.error_model import (
     ATT,
@@ -26,9 +28,7 @@ from replaybench.receiver.fusion.error_model import (
     noise_input,
     noise_psd,
 )
-from replaybench.receiver.fusion.gravity import gravity_ecef
 from replaybench.receiver.fusion.ins import InsState, ins_step
-from replaybench.receiver.fusion.rotations import euler_to_dcm, ned_to_ecef_dcm, so3_exp, so3_log
 
 NOISE = ProcessNoise(1e-3, 1e-4, 1e-2, 300.0, 5e-4, 300.0, 0.1, 0.1)
 

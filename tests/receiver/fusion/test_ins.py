@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from replaybench.core.errors import InputFormatError
+from replaybench.core.gravity import somigliana_gravity_mps2
 from replaybench.core.sensors import IMU_DTYPE
 from replaybench.kernels.ins import mechanize_kernel
-from replaybench.receiver.fusion.gravity import somigliana_gravity_mps2
 from replaybench.receiver.fusion.ins import (
     ImuCorrection,
     InsState,

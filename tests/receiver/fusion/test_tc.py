@@ -21,6 +21,7 @@ from replaybench.core.constants import C_MPS
 from replaybench.core.errors import ConfigError
 from replaybench.core.frames import azimuth_elevation, ecef_to_geodetic, geodetic_to_ecef
 from replaybench.core.records import Observation
+from replaybench.core.rotations import so3_exp
 from replaybench.gnss.atmosphere import klobuchar_delay_m, saastamoinen_delay_m
 from replaybench.gnss.orbit import geometric_range, sat_clock, sat_pos_vel
 from replaybench.receiver.fusion.error_model import ATT, BA, BG, CLK_GAL, CLK_GPS, N_STATES
@@ -33,7 +34,6 @@ from replaybench.receiver.fusion.gnss_updates import (
     predict_satellites,
 )
 from replaybench.receiver.fusion.ins import InsState
-from replaybench.receiver.fusion.rotations import so3_exp
 from replaybench.receiver.fusion.tc import TcConfig, build_tc, build_tc_ms, tc_config_from
 from replaybench.synth.imu import ImuConfig, ImuSimulator
 from replaybench.synth.odometer import OdometerConfig

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from replaybench.core.frames import geodetic_to_ecef, rot_ecef_to_ned
-from replaybench.receiver.fusion.gravity import gravity_ecef, somigliana_gravity_mps2
+from replaybench.core.gravity import gravity_ecef, somigliana_gravity_mps2
 
 
 def test_somigliana_matches_wgs84_equator_and_pole_values():

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from replaybench.core.frames import rot_ecef_to_ned
-from replaybench.receiver.fusion.rotations import (
+from replaybench.core.rotations import (
     dcm_to_euler,
     euler_to_dcm,
     ned_to_ecef_dcm,
