@@ -1,4 +1,5 @@
-# Jamming ladder on the open-sky kart (the thesis' jamming experiment): a 2 MHz wideband jammer
+# Jamming ladder on the open-sky kart with 49 dB-Hz signals (the thesis' jamming experiment; why 49:
+# docs/fusion.md "Jamming ladder"): a 2 MHz wideband jammer
 # from 25 s to the end of a 60-s hot-start run, at three levels calibrated for C/N0 drops of about
 # 5 / 12 / 20 dB, through every receiver mode; scored over the jammed interval (from 26 s, once the
 # 1-s C/N0 estimates have seen the jammer). Free-inertial coasting is a valid fix only 1.5 s after
@@ -10,14 +11,14 @@ description: open-sky kart, wideband jamming light / medium / strong, all receiv
 seed: 101
 duration_s: 60
 sources:
-  - scenario: open-sky-kart      # scenarios/open-sky-kart.yaml
+  - scenario: open-sky-kart-strong   # scenarios/open-sky-kart-strong.yaml (49 dB-Hz)
 impairments:
   light: [{type: wideband, jn_db: 3.5, bandwidth_hz: 2.0e6, start_s: 25}]
   medium: [{type: wideband, jn_db: 11.7, bandwidth_hz: 2.0e6, start_s: 25}]
   strong: [{type: wideband, jn_db: 20.0, bandwidth_hz: 2.0e6, start_s: 25}]
 # the scalar WLS (also the fusion modes' output before their filters start) excludes satellites
 # below 35 dB-Hz, the vector-tracking exclusion threshold (the default 25 dB-Hz would keep it on
-# satellites at medium; 38 dB-Hz, the TC mask, already drops them at light, ~38 dB-Hz here)
+# satellites at medium)
 receivers:
   - {mode: scalar, start: hot, pvt: {cn0_mask_dbhz: 35}}
   - {mode: tc, start: hot, pvt: {cn0_mask_dbhz: 35}}

@@ -1,4 +1,6 @@
-"""The strong level of the jamming ladder (scenarios/campaigns/jamming-ladder.yaml): wideband
+"""The medium and strong levels of the jamming ladder (scenarios/campaigns/jamming-ladder.yaml, the
+kart with 49 dB-Hz signals). Medium (about 12 dB C/N0 drop): GNSS-only and `tc` lose their fixes,
+vector tracking (`utc`) keeps them (the thesis: 100 %). Strong: wideband
 jamming that drops C/N0 by about 20 dB from 25 s to the end of the 60-s kart run. GNSS-only has no
 fix over the jammed interval; `tc` and `utc` (GNSS/INS) coast on the INS alone, which is not a fix
 after ``max_inertial_coast_s`` (at most the first jammed epoch counts, while the 1-s C/N0 estimates
@@ -38,13 +40,34 @@ def _cn0_drop_db(result_mcap: Path, t0_gps_s: float, jam_start_s: float) -> floa
     return float(np.median(drops))
 
 
+@pytest.fixture(scope="module")
+def clean_kart(tmp_path_factory):
+    spec = _cells("strong")["utc-ms"]
+    clean = tmp_path_factory.mktemp("ladder") / "clean.mcap"
+    synth_stage(spec.model_copy(update={"impairments": []}), clean, lambda f: None)
+    return clean
+
+
 @pytest.mark.slow
-def test_strong_jamming_only_utc_ms_keeps_its_fixes(tmp_path):
+def test_medium_jamming_vector_tracking_keeps_its_fixes(tmp_path, clean_kart):
+    cells = _cells("medium")
+    jammed = tmp_path / "medium.mcap"
+    impair_stage(clean_kart, jammed, cells["utc"].impairments, cells["utc"].seed, lambda f: None)
+    res = {}
+    for mode in ("tc", "utc"):
+        run = cells[mode].model_copy(update={"scenario": None, "recording": str(jammed), "impairments": [],
+                                             "base_dir": None})
+        res[mode] = run_spec(run, tmp_path / mode).metrics
+    assert res["tc"]["n_valid"] <= 1  # every C/N0 below the 38 dB-Hz TC mask, INS-only coasting
+    assert res["utc"]["availability_pct"] >= 95.0 and res["utc"]["hpe_p95_m"] <= 20.0
+
+
+@pytest.mark.slow
+def test_strong_jamming_only_utc_ms_keeps_its_fixes(tmp_path, clean_kart):
     cells = _cells("strong")
     spec = cells["utc-ms"]
-    clean, jammed = tmp_path / "clean.mcap", tmp_path / "strong.mcap"
-    synth_stage(spec.model_copy(update={"impairments": []}), clean, lambda f: None)
-    impair_stage(clean, jammed, spec.impairments, spec.seed, lambda f: None)
+    jammed = tmp_path / "strong.mcap"
+    impair_stage(clean_kart, jammed, spec.impairments, spec.seed, lambda f: None)
     res = {}
     for mode in ("scalar", "tc", "utc", "utc-ms"):
         run = cells[mode].model_copy(update={"scenario": None, "recording": str(jammed), "impairments": [],
