@@ -109,7 +109,8 @@ class ClockState:
 class SatelliteSource:
     """Ephemeris lookup (NavData, or a mapping PRN → ephemeris such as what a cold-started
     receiver has decoded so far, optionally with an ``iono`` attribute) with a per-PRN cache;
-    a PRN without an ephemeris is looked up again at the next call (it may be decoded by then)."""
+    with a mapping, a PRN without an ephemeris is looked up again at the next call (it may be decoded
+    by then)."""
 
     nav: NavData | Mapping
     _cache: dict = field(default_factory=dict)
@@ -119,7 +120,9 @@ class SatelliteSource:
     def ephemeris(self, prn: int, t_gps_s: float):
         """The ephemeris for ``prn`` at ``t_gps_s``, or None when there is none."""
         hit = self._cache.get(prn)
-        if hit is not None and hit[0] is not None and abs(t_gps_s - hit[1]) < _EPH_REFRESH_S:
+        # a NavData miss is final; a decoded-so-far mapping may have the ephemeris by the next call
+        final = hit is not None and (hit[0] is not None or isinstance(self.nav, NavData))
+        if final and abs(t_gps_s - hit[1]) < _EPH_REFRESH_S:
             return hit[0]
         eph = None
         if isinstance(self.nav, NavData):
