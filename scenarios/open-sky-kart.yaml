@@ -1,5 +1,11 @@
 # Open sky, kart laps in a campus car park (Torino-like, the thesis' open-sky case):
 # 5 min at <= 1 m/s, one stop per lap, 10 GPS satellites above 5 deg at 12:00 GPS.
+# Signals: 49 dB-Hz at zenith, 6 dB less towards the horizon (the receiver reads a median of
+# 45.9 dB-Hz on the kart's satellites). The IS-GPS-200 minimum received power (-158.5 dBW) over a
+# ~290 K system noise temperature gives about 45.5 dB-Hz; satellites deliver a few dB above the
+# minimum and a patch antenna has some zenith gain, so open-sky receivers read 45-51 dB-Hz on high
+# satellites. The jamming ladder depends on it: its medium level (-12 dB) must leave the brighter
+# satellites near the 35 dB-Hz vector-tracking exclusion (docs/fusion.md, "Jamming ladder").
 name: open-sky-kart
 description: kart laps in a campus car park, open sky (Torino)
 seed: 101
@@ -15,6 +21,6 @@ trajectory:
   max_speed_mps: 1.0
   stop_dwell_s: 5.0
 environment: {type: open-sky}
-signals: {cn0_dbhz: 45, iono: true, tropo: true, elevation_mask_deg: 5}
+signals: {cn0_dbhz: 49, iono: true, tropo: true, elevation_mask_deg: 5}
 sensors: {imu: {grade: consumer-mems}, odometer: {}, visual: {}}
 clock: {bias_s: 1.0e-4, drift_ppm: 0.05}

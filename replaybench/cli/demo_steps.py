@@ -89,12 +89,16 @@ class DemoRun:
     modes: tuple[str, ...]
     impairments: tuple = ()
     start: str = "hot"
+    cn0_mask_dbhz: float | None = None  # the scalar WLS mask (None: the receiver's default)
 
 
 DEMO_RUNS = (
     DemoRun("static clean", "demo-static.yaml", 60.0, ("scalar",), start="cold"),
-    DemoRun("kart clean", "open-sky-kart.yaml", 60.0, ("scalar", "tc", "utc-ms")),
-    DemoRun("kart jammed", "open-sky-kart.yaml", 60.0, ("scalar", "tc", "utc-ms"), tuple(JAMMING)),
+    # the kart runs use the jamming ladder's receivers (scenarios/campaigns/jamming-ladder.yaml): WLS
+    # mask at the 35 dB-Hz vector exclusion level, the jammer its "strong" level
+    DemoRun("kart clean", "open-sky-kart.yaml", 60.0, ("scalar", "tc", "utc-ms"), cn0_mask_dbhz=35.0),
+    DemoRun("kart jammed", "open-sky-kart.yaml", 60.0, ("scalar", "tc", "utc-ms"), tuple(JAMMING),
+            cn0_mask_dbhz=35.0),
     DemoRun("urban clean", "urban-drive.yaml", 60.0, ("scalar", "tc-ms", "utc-ms")),
 )
 
@@ -108,12 +112,13 @@ def demo_runs(out: Path, runs=DEMO_RUNS) -> list[tuple[str, str, dict, Path]]:
     results = []
     for run in runs:
         base = load_run_file(SCENARIO_DIR / run.scenario)
+        pvt = {} if run.cn0_mask_dbhz is None else {"pvt": {"cn0_mask_dbhz": run.cn0_mask_dbhz}}
         for mode in (m for m in run.modes if m in have):
             spec = base.model_copy(
                 update={
                     "duration_s": run.duration_s,
                     "impairments": list(run.impairments),
-                    "receiver": {"mode": mode, "start": run.start},
+                    "receiver": {"mode": mode, "start": run.start, **pvt},
                     "name": f"{base.name}-{mode}",
                     "score": {"window_s": [JAM_START_S, run.duration_s]} if run.impairments else {},
                 }

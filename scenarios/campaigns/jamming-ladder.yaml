@@ -1,4 +1,4 @@
-# Jamming ladder on the open-sky kart with 49 dB-Hz signals (the thesis' jamming experiment; why 49:
+# Jamming ladder on the open-sky kart (the thesis' jamming experiment; the signal levels it needs:
 # docs/fusion.md "Jamming ladder"): a 2 MHz wideband jammer
 # from 25 s to the end of a 60-s hot-start run, at three levels calibrated for C/N0 drops of about
 # 5 / 12 / 20 dB, through every receiver mode; scored over the jammed interval (from 26 s, once the
@@ -11,7 +11,7 @@ description: open-sky kart, wideband jamming light / medium / strong, all receiv
 seed: 101
 duration_s: 60
 sources:
-  - scenario: open-sky-kart-strong   # scenarios/open-sky-kart-strong.yaml (49 dB-Hz)
+  - scenario: open-sky-kart      # scenarios/open-sky-kart.yaml
 impairments:
   light: [{type: wideband, jn_db: 3.5, bandwidth_hz: 2.0e6, start_s: 25}]
   medium: [{type: wideband, jn_db: 11.7, bandwidth_hz: 2.0e6, start_s: 25}]

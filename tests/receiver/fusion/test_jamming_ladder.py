@@ -1,5 +1,5 @@
 """The medium and strong levels of the jamming ladder (scenarios/campaigns/jamming-ladder.yaml, the
-kart with 49 dB-Hz signals). Medium (about 12 dB C/N0 drop): GNSS-only and `tc` lose their fixes,
+open-sky kart, 49 dB-Hz at zenith). Medium (about 12 dB C/N0 drop): GNSS-only and `tc` lose their fixes,
 vector tracking (`utc`) keeps them (the thesis: 100 %). Strong: wideband
 jamming that drops C/N0 by about 20 dB from 25 s to the end of the 60-s kart run. GNSS-only has no
 fix over the jammed interval; `tc` and `utc` (GNSS/INS) coast on the INS alone, which is not a fix

@@ -80,9 +80,9 @@ def test_period_must_match_the_coherent_integration():
         VectorReceiver(scalar, build_utc({}, {}), period_ms=20)
 
 
-def _kart(tmp_path, mode: str, impairments=()):
+def _kart(tmp_path, mode: str, impairments=(), **receiver):
     spec = load_run_file(REPO / "scenarios" / "open-sky-kart.yaml")
-    upd = {"duration_s": 30.0, "receiver": {"mode": mode, "start": "hot"}}
+    upd = {"duration_s": 30.0, "receiver": {"mode": mode, "start": "hot", **receiver}}
     if impairments:
         upd["impairments"] = list(impairments)
     spec = spec.model_copy(update=upd)
@@ -108,7 +108,9 @@ def test_vector_modes_on_the_kart(tmp_path, mode):
 @pytest.mark.slow
 def test_utc_ms_keeps_fixes_through_wideband_jamming(tmp_path):
     jam = {"type": "wideband", "jn_db": 20.0, "bandwidth_hz": 2.0e6, "start_s": 15.0, "end_s": 25.0}
-    res, summary = _kart(tmp_path, "utc-ms", [jam])
+    # the WLS mask at the vector exclusion level, as in the jamming ladder: with the default 25 dB-Hz
+    # the 49 dB-Hz kart keeps WLS fixes at 26-29 dB-Hz under this jammer
+    res, summary = _kart(tmp_path, "utc-ms", [jam], pvt={"cn0_mask_dbhz": 35.0})
     m = res.metrics
     assert m["availability_after_first_fix_pct"] == 100.0
     with (res.run_dir / "epochs.csv").open() as f:
@@ -120,7 +122,6 @@ def test_utc_ms_keeps_fixes_through_wideband_jamming(tmp_path):
     assert summary["scalar_valid_fixes"] <= summary["epochs"] - 5
     assert summary["valid_fixes"] >= summary["epochs"] - 2
     # ... while the vector channels coast through it: no channel is lost and re-acquired
-    # (scalar tracking loses every channel to this jammer and has not re-acquired by t = 30 s)
     assert summary["vector_engaged_t_gps_s"] - t0 < 15.0
     assert len(summary["tracked_prns"]) >= 6
     assert set(summary["vector_channels"]) == set(summary["tracked_prns"])
