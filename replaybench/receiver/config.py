@@ -122,7 +122,7 @@ class ReceiverConfig(BaseModel):
     acquisition: AcquisitionConfig = AcquisitionConfig()
     tracking: TrackingConfig = TrackingConfig()
     pvt: PvtConfig = PvtConfig()
-    # settings of the navigation filter of the fusion modes (receiver.fusion.tc.TcConfig fields),
+    # settings of the navigation filter of the fusion modes (receiver.fusion.tc_config.TcConfig fields),
     # validated when a tc/tc-ms receiver is built
     fusion: dict[str, Any] = Field(default_factory=dict)
 

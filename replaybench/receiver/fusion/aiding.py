@@ -125,7 +125,7 @@ def visual_translation_block(
 # ----------------------------------------------------------------------------- scheduling
 @dataclass(frozen=True, slots=True)
 class AidingParams:
-    """Which aiding updates run and their noise (from ``tc.TcConfig``)."""
+    """Which aiding updates run and their noise (from ``tc_config.TcConfig``)."""
 
     use_odometer: bool
     use_nhc: bool

@@ -34,6 +34,7 @@ __all__ = [
     "InsState",
     "ImuCorrection",
     "InsTrack",
+    "imu_arrays",
     "compensate_imu",
     "ins_step",
     "mechanize_reference",
@@ -75,6 +76,14 @@ class InsTrack:
     pos_ecef_m: np.ndarray
     vel_ecef_mps: np.ndarray
     C_b_e: np.ndarray
+
+
+def imu_arrays(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Time stamps (N,), specific force (N, 3) and angular rate (N, 3) of ``core.sensors.IMU_DTYPE``
+    rows, the arrays ``mechanize`` takes."""
+    f = np.stack([rows[f"f_{a}_mps2"] for a in "xyz"], axis=-1)
+    w = np.stack([rows[f"w_{a}_radps"] for a in "xyz"], axis=-1)
+    return rows["t_gps_s"], f, w
 
 
 def compensate_imu(

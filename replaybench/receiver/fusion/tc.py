@@ -8,11 +8,9 @@ loop: the error estimate corrects position, velocity, attitude (C ← exp([ψ×]
 estimates and the clock, and the error state restarts at zero. Aiding rows are applied at their
 own time stamps, GNSS at the epoch times; one ``Fix`` is output per GNSS epoch.
 
-Initialisation: SPP (``receiver.pvt.solve_pvt``) fixes are output until the vehicle moves
-faster than ``heading_init_speed_mps`` (or at once with ``initial_heading_deg``); then the INS
-starts at the SPP position/velocity, roll and pitch from levelling over the IMU rows recorded
-while the SPP speed was below ``rest_speed_mps`` (``fusion.alignment``), heading from the SPP
-velocity, gyro biases from the rest mean minus the Earth rate, and the SPP clock."""
+The stages around the filter loop live beside it: configuration (``fusion.tc_config``), the
+snapshot fixes and start of the filter (``fusion.snapshot_fix``, ``fusion.tc_init``), receiver
+clock steps (``fusion.tc_clock``), and fix validity and output (``fusion.tc_fix``)."""
 
 from __future__ import annotations
 
@@ -20,16 +18,13 @@ import logging
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from replaybench.core.errors import ConfigError
 from replaybench.core.frames import ecef_to_geodetic, rot_ecef_to_enu
 from replaybench.core.records import Fix, Observation
-from replaybench.core.rotations import OMEGA_IE_E_RADPS, so3_exp
+from replaybench.core.rotations import so3_exp
 from replaybench.core.sensors import IMU_DTYPE
-from replaybench.receiver.config import PvtConfig
 from replaybench.receiver.fusion import aiding
-from replaybench.receiver.fusion.alignment import AlignmentResult, initial_state, level
 from replaybench.receiver.fusion.carrier_rate import CarrierRateRows
 from replaybench.receiver.fusion.ekf import ErrorStateEkf, chi2_gate_threshold, discretize
 from replaybench.receiver.fusion.error_model import (
@@ -42,142 +37,33 @@ from replaybench.receiver.fusion.error_model import (
     N_STATES,
     POS,
     VEL,
-    ProcessNoise,
     error_dynamics,
     noise_input,
     noise_psd,
 )
 from replaybench.receiver.fusion.gnss_updates import (
-    GALILEO_PRN_OFFSET,
     ClockState,
-    GnssMeasurementConfig,
     MeasurementBlock,
     SatelliteSource,
     antenna_state,
     gnss_measurements,
-    spp_fix,
     stack_blocks,
 )
-from replaybench.receiver.fusion.ins import ImuCorrection, InsState, mechanize
+from replaybench.receiver.fusion.ins import ImuCorrection, InsState, imu_arrays, mechanize
+from replaybench.receiver.fusion.snapshot_fix import spp_fix
+from replaybench.receiver.fusion.tc_clock import absorb_clock_jump
+from replaybench.receiver.fusion.tc_config import TcConfig, tc_config_from
+from replaybench.receiver.fusion.tc_fix import fix_validity, horizontal_sigma_m, solution_fix
+from replaybench.receiver.fusion.tc_init import FilterStart, InitWindow, filter_start
 
-__all__ = ["TcConfig", "TcNavigator", "tc_config_from", "build_tc", "build_tc_ms"]
+__all__ = ["TcNavigator", "build_tc", "build_tc_ms"]
 
 _LOG = logging.getLogger(__name__)
 _TOL_S = 1e-6  # time-stamp tolerance [s]
-_INIT_WINDOW_S = 1.0  # SPP velocities averaged for rest detection and the initial heading [s]
-_MAX_SPAN_S = 5.0  # ... at least three of them, spanning at most this (low output rates) [s]
-_REST_KEEP_S = 60.0  # levelling and gyro bias use at most the last minute at rest [s]
-_REST_GYRO_SIGMA_RADPS = (
-    5.0e-5  # gyro bias left after the rest estimate: drift, Earth-rate projection [rad/s]
-)
 _GNSS_KINDS = frozenset({"pr", "prr", "cprr"})  # rows that make a solution a GNSS(-aided) one
 # aiding rows that observe the speed along the track, i.e. bound the dead-reckoning drift; NHC, ZARU
 # and visual heading change only constrain the lateral/vertical velocity and the attitude
 _DR_AIDING_KINDS = frozenset({"odometer", "zupt", "visual_translation"})
-
-
-class TcConfig(BaseModel):
-    """Error-state EKF settings. Defaults fit the consumer-MEMS grade of ``synth.imu`` (white-noise
-    densities a little above the datasheet to absorb unmodelled scale-factor errors) and a TCXO."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    filter_rate_hz: float = Field(50.0, gt=0.0, le=1000.0)  # covariance propagation rate
-    gnss: GnssMeasurementConfig = GnssMeasurementConfig()
-    gate_probability: float = Field(1e-4, gt=0.0, lt=1.0)  # per-row chi-square gate (false rejection)
-    accel_noise_density_mps2_rthz: float = Field(8.0e-4, gt=0.0)
-    gyro_noise_density_radps_rthz: float = Field(3.0e-4, gt=0.0)
-    accel_bias_sigma_mps2: float = Field(1.0e-2, gt=0.0)
-    accel_bias_corr_time_s: float = Field(300.0, gt=0.0)
-    gyro_bias_sigma_radps: float = Field(5.0e-4, gt=0.0)
-    gyro_bias_corr_time_s: float = Field(300.0, gt=0.0)
-    clock_phase_psd_m2ps: float = Field(0.1, gt=0.0)
-    clock_freq_psd_m2ps3: float = Field(0.1, gt=0.0)
-    init_pos_sigma_m: float = Field(5.0, gt=0.0)
-    init_pos_sigma_gnss_fix_m: float = Field(0.5, gt=0.0)  # ... on the receiver's (carrier-smoothed) fix
-    init_vel_sigma_mps: float = Field(0.3, gt=0.0)
-    init_roll_pitch_sigma_deg: float = Field(1.0, gt=0.0)
-    init_heading_sigma_deg: float = Field(10.0, gt=0.0)
-    init_clock_bias_sigma_m: float = Field(10.0, gt=0.0)
-    init_clock_drift_sigma_mps: float = Field(1.0, gt=0.0)
-    init_gal_clock_sigma_m: float = Field(300.0, gt=0.0)  # Galileo time offset unknown a priori
-    heading_init_speed_mps: float = Field(0.5, gt=0.0)
-    rest_speed_mps: float = Field(0.15, gt=0.0)
-    initial_heading_deg: float | None = Field(None, ge=-360.0, le=360.0)  # known heading: start at once
-    wls: PvtConfig = PvtConfig()  # the SPP used before the filter is initialised
-    valid_sigma_h_m: float = Field(25.0, gt=0.0)  # a fix is valid while the horizontal 1σ is below
-    # ... and while it is not free inertial: a GNSS update accepted within this (about one 1-Hz epoch),
-    max_inertial_coast_s: float = Field(1.5, ge=0.0)
-    # ... or (multi-sensor modes) an odometer / ZUPT / visual-translation update within this
-    max_aiding_age_s: float = Field(2.0, ge=0.0)
-    clock_jump_m: float = Field(1000.0, gt=0.0)  # a common pseudorange step above this is a clock jump
-    clock_jump_spread_m: float = Field(100.0, gt=0.0)  # ... when all innovations agree within this
-    use_carrier_rate: bool = True  # time-differenced carrier phase rows (fusion.carrier_rate)
-    carrier_rate_sigma_mps: float = Field(0.02, gt=0.0)
-    use_odometer: bool = True  # multi-sensor updates (tc-ms / utc-ms only)
-    use_nhc: bool = True
-    use_zero_velocity: bool = True
-    use_visual: bool = True
-    odometer_noise_mps: float = Field(0.05, gt=0.0)
-    odometer_scale_sigma: float = Field(0.01, ge=0.0)
-    nhc_rate_hz: float = Field(10.0, gt=0.0, le=1000.0)
-    nhc_sigma_mps: float = Field(0.05, gt=0.0)
-    zupt_sigma_mps: float = Field(0.02, gt=0.0)
-    zaru_sigma_radps: float = Field(2.0e-3, gt=0.0)
-    visual_heading_sigma_rad: float = Field(0.003, gt=0.0)
-    visual_translation_sigma_m: float = Field(0.03, gt=0.0)
-
-    def aiding_params(self) -> aiding.AidingParams:
-        return aiding.AidingParams(
-            self.use_odometer,
-            self.use_nhc,
-            self.use_zero_velocity,
-            self.use_visual,
-            self.odometer_noise_mps,
-            self.odometer_scale_sigma,
-            self.nhc_rate_hz,
-            self.nhc_sigma_mps,
-            self.zupt_sigma_mps,
-            self.zaru_sigma_radps,
-            self.visual_heading_sigma_rad,
-            self.visual_translation_sigma_m,
-        )
-
-    def process_noise(self) -> ProcessNoise:
-        return ProcessNoise(
-            self.accel_noise_density_mps2_rthz,
-            self.gyro_noise_density_radps_rthz,
-            self.accel_bias_sigma_mps2,
-            self.accel_bias_corr_time_s,
-            self.gyro_bias_sigma_radps,
-            self.gyro_bias_corr_time_s,
-            self.clock_phase_psd_m2ps,
-            self.clock_freq_psd_m2ps3,
-        )
-
-
-def tc_config_from(config: TcConfig | Mapping | None) -> TcConfig:
-    """A TcConfig from a model, a mapping of fields (validated, errors name the field) or None."""
-    if config is None:
-        return TcConfig()
-    if isinstance(config, TcConfig):
-        return config
-    if not isinstance(config, Mapping):
-        raise ConfigError(f"tc configuration must be a mapping of fields, got {type(config).__name__}")
-    try:
-        return TcConfig.model_validate(dict(config))
-    except ValidationError as exc:
-        parts = [
-            f"{'.'.join(str(x) for x in e['loc']) or 'tc'}: {e['msg']} (got {e.get('input')!r})"
-            for e in exc.errors()
-        ]
-        raise ConfigError("invalid tc configuration: " + "; ".join(parts)) from None
-
-
-def _imu_arrays(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    f = np.stack([rows[f"f_{a}_mps2"] for a in "xyz"], axis=-1)
-    w = np.stack([rows[f"w_{a}_radps"] for a in "xyz"], axis=-1)
-    return rows["t_gps_s"], f, w
 
 
 class TcNavigator:
@@ -196,8 +82,7 @@ class TcNavigator:
         self.kf: ErrorStateEkf | None = None
         self.clock = ClockState()
         self.bias_a, self.bias_g = np.zeros(3), np.zeros(3)
-        self._rest: list[tuple[float, np.ndarray, np.ndarray, int]] = []  # (t, Σf, Σω, n) at rest
-        self._recent_vel: list[tuple[float, np.ndarray]] = []
+        self._window = InitWindow()  # valid snapshot fixes until the filter starts
         self._t_prop = 0.0
         self._acc_f, self._acc_dt = np.zeros(3), 0.0
         self._last_w = np.zeros(3)
@@ -254,7 +139,7 @@ class TcNavigator:
         self._advance(t_rx_gps_s)
         self._refresh_ned()
         block = gnss_measurements(obs, self.ins, self.clock, self.source, self.cfg.gnss, t_rx_gps_s)
-        self._absorb_clock_jump(block)
+        absorb_clock_jump(block, self.clock, self.kf.P, self.cfg)
         blocks = [block, self._carrier_rows(t_rx_gps_s, obs, block), *held]
         used = self._apply(stack_blocks(blocks))
         self._disp = -self.ins.vel_ecef_mps * (t_rx_gps_s - self.ins.t_gps_s)
@@ -270,34 +155,6 @@ class TcNavigator:
         pos, vel = antenna_state(self.ins, self.cfg.gnss.lever_arm_b_m, t)
         disp = self._disp + vel * (t - self.ins.t_gps_s)
         return self._carrier.rows(obs, used, t, pos, disp, self.clock, self.source, self.cfg.gnss)
-
-    def _absorb_clock_jump(self, block: MeasurementBlock) -> None:
-        """A receiver clock step (e.g. a millisecond jump or time steering) shifts every pseudorange
-        of a system alike and would be gated out for good: when the median pseudorange innovation is
-        beyond ``clock_jump_m`` and the innovations agree with it to ``clock_jump_spread_m``, move the
-        clock bias by the median, re-open its variance and shift the innovations."""
-        for system_gal in (False, True):
-            rows = [
-                i
-                for i, (k, p) in enumerate(zip(block.kinds, block.prns, strict=True))
-                if k == "pr" and (p > GALILEO_PRN_OFFSET) == system_gal
-            ]
-            if len(rows) < 4:
-                continue
-            nu = block.innovation[rows]
-            step = float(np.median(nu))
-            if abs(step) < self.cfg.clock_jump_m or np.max(np.abs(nu - step)) > self.cfg.clock_jump_spread_m:
-                continue
-            idx = CLK_GAL if system_gal else CLK_GPS
-            if system_gal:
-                self.clock.bias_gal_m += step
-            else:
-                self.clock.bias_gps_m += step
-            block.innovation[rows] -= step
-            self.kf.P[idx, :] = 0.0
-            self.kf.P[:, idx] = 0.0
-            self.kf.P[idx, idx] = self.cfg.init_clock_bias_sigma_m**2
-            _LOG.info("receiver clock step of %.1f m absorbed (%s)", step, "Galileo" if system_gal else "GPS")
 
     def advance_to(self, t_gps_s: float) -> None:
         """Mechanize the buffered IMU rows up to ``t_gps_s`` and apply the multi-sensor updates stamped
@@ -328,6 +185,8 @@ class TcNavigator:
 
     # ------------------------------------------------------------------ initialisation
     def _pre_init(self, t: float, obs: Sequence[Observation], gnss_fix: Fix | None = None) -> Fix:
+        """Before the filter runs: the snapshot fix of the epoch (the receiver's own when valid with
+        a velocity), recorded with the IMU rows up to ``t``; starts the filter when it can."""
         if gnss_fix is not None and gnss_fix.valid and np.all(np.isfinite(gnss_fix.vel_ecef_mps)):
             fix = gnss_fix
         else:
@@ -337,81 +196,20 @@ class TcNavigator:
         if not fix.valid:
             return fix
         self._x0 = fix.ecef_m
-        recent = [*self._recent_vel, (t, fix.vel_ecef_mps)]
-        self._recent_vel = [
-            r for k, r in enumerate(recent) if r[0] > t - _INIT_WINDOW_S or k >= len(recent) - 3
-        ]
-        v_mean = np.mean([v for _, v in self._recent_vel], axis=0)
-        speed = float(np.linalg.norm(v_mean))
-        if seen.size and speed < self.cfg.rest_speed_mps:
-            _, f, w = _imu_arrays(seen)
-            self._rest = [r for r in self._rest if r[0] > t - _REST_KEEP_S]
-            self._rest.append((t, f.sum(axis=0), w.sum(axis=0), seen.size))
-        span_s = t - self._recent_vel[0][0]
-        moving = (
-            speed >= self.cfg.heading_init_speed_mps and len(self._recent_vel) >= 3 and span_s <= _MAX_SPAN_S
-        )
-        if moving or self.cfg.initial_heading_deg is not None:
-            # the averaged speed only detects motion; velocity and heading are this epoch's Doppler
-            # velocity (an average over an accelerating start lags by up to 0.3 m/s on the kart)
-            self._initialise(t, fix, seen, from_gnss_fix=fix is gnss_fix)
+        if self._window.observe(t, fix, seen, self.cfg):
+            self._start(t, filter_start(self.cfg, self._window, t, fix, seen, from_gnss_fix=fix is gnss_fix))
         return fix
 
-    def _initialise(self, t: float, fix: Fix, recent: np.ndarray, from_gnss_fix: bool = False) -> None:
-        lat, lon, _ = ecef_to_geodetic(fix.ecef_m)
-        enu = rot_ecef_to_enu(lat, lon) @ fix.vel_ecef_mps
-        if self.cfg.initial_heading_deg is not None:
-            yaw = np.radians(self.cfg.initial_heading_deg)
-        else:
-            yaw = float(np.arctan2(enu[0], enu[1]))
-        rest = [
-            r for r in self._rest if r[0] < t - 2.0 * _INIT_WINDOW_S
-        ]  # drop rows near the start of motion
-        n_rest = sum(r[3] for r in rest)
-        if n_rest:
-            f_mean = sum(r[1] for r in rest) / n_rest
-            w_mean = sum(r[2] for r in rest) / n_rest
-        else:
-            f_mean = _imu_arrays(recent)[1].mean(axis=0) if recent.size else np.array([0.0, 0.0, -9.8])
-            w_mean = None
-        roll, pitch = level(f_mean)
-        vel = fix.vel_ecef_mps if np.linalg.norm(fix.vel_ecef_mps) >= self.cfg.rest_speed_mps else np.zeros(3)
-        self.ins = initial_state(t, fix.ecef_m, AlignmentResult(roll, pitch, yaw, "gnss-velocity"), vel)
-        gyro_sigma = self.cfg.gyro_bias_sigma_radps
-        if w_mean is not None:  # at rest the gyros see the bias plus the Earth rate
-            self.bias_g = w_mean - self.ins.C_b_e.T @ OMEGA_IE_E_RADPS
-            dt_imu = float(np.median(np.diff(recent["t_gps_s"]))) if recent.size > 1 else 1.0 / 400.0
-            rest_sigma = np.hypot(
-                self.cfg.gyro_noise_density_radps_rthz / np.sqrt(n_rest * dt_imu), _REST_GYRO_SIGMA_RADPS
-            )
-            gyro_sigma = min(gyro_sigma, float(rest_sigma))
-        self.clock = ClockState(fix.clock_bias_m, fix.clock_bias_m, fix.clock_drift_mps)
-        pos_sigma = self.cfg.init_pos_sigma_gnss_fix_m if from_gnss_fix else self.cfg.init_pos_sigma_m
-        P0 = self._initial_covariance(lat, lon, gyro_sigma, pos_sigma)
-        self.kf = ErrorStateEkf(P0, gate_nis=self._gate)
+    def _start(self, t: float, start: FilterStart) -> None:
+        """Run the filter from ``start`` (``fusion.tc_init``) at epoch ``t``."""
+        self.ins, self.bias_g, self.clock = start.ins, start.gyro_bias_radps, start.clock
+        self.kf = ErrorStateEkf(start.P0, gate_nis=self._gate)
         self._t_prop = t
         self.t_last_gnss_s = t  # the filter starts from this epoch's GNSS fix
         self.aid.start(t)
         self._refresh_ned()
-        _LOG.debug("tc initialised at %.3f s: yaw %.1f deg, %d rest IMU rows", t, np.degrees(yaw), n_rest)
-
-    def _initial_covariance(
-        self, lat_deg: float, lon_deg: float, gyro_bias_sigma_radps: float, pos_sigma_m: float
-    ) -> np.ndarray:
-        c = self.cfg
-        P = np.zeros((N_STATES, N_STATES))
-        P[POS, POS] = np.eye(3) * pos_sigma_m**2
-        P[VEL, VEL] = np.eye(3) * c.init_vel_sigma_mps**2
-        r_enu = rot_ecef_to_enu(lat_deg, lon_deg)  # attitude σ in ENU axes: tilt about E, N; yaw about U
-        rp, hd = np.radians(c.init_roll_pitch_sigma_deg), np.radians(c.init_heading_sigma_deg)
-        P[ATT, ATT] = r_enu.T @ np.diag([rp**2, rp**2, hd**2]) @ r_enu
-        P[BA, BA] = np.eye(3) * c.accel_bias_sigma_mps2**2
-        P[BG, BG] = np.eye(3) * gyro_bias_sigma_radps**2
-        P[CLK_GPS, CLK_GPS] = c.init_clock_bias_sigma_m**2
-        P[CLK_GAL, CLK_GAL] = c.init_gal_clock_sigma_m**2
-        P[CLK_GPS, CLK_GAL] = P[CLK_GAL, CLK_GPS] = 0.0
-        P[DRIFT, DRIFT] = c.init_clock_drift_sigma_mps**2
-        return P
+        yaw_deg = np.degrees(start.yaw_rad)
+        _LOG.debug("tc initialised at %.3f s: yaw %.1f deg, %d rest IMU rows", t, yaw_deg, start.n_rest)
 
     # ------------------------------------------------------------------ propagation
     def _advance(self, t_target: float) -> None:
@@ -430,7 +228,7 @@ class TcNavigator:
         self._imu = self._imu[k_end:]
 
     def _mechanize(self, rows: np.ndarray) -> None:
-        t, f, w = _imu_arrays(rows)
+        t, f, w = imu_arrays(rows)
         corr = ImuCorrection(self.bias_a.copy(), self.bias_g.copy())
         dt = np.diff(np.concatenate([[self.ins.t_gps_s], t]))
         v0 = self.ins.vel_ecef_mps
@@ -484,27 +282,11 @@ class TcNavigator:
         return res.accepted
 
     def fix_validity(self, t_gps_s: float, sigma_h_m: float) -> tuple[bool, str]:
-        """Is the solution at ``t_gps_s`` a positioning fix? Horizontal σ within ``valid_sigma_h_m``
-        and either a GNSS update accepted within ``max_inertial_coast_s`` or (multi-sensor) a
-        speed-observing aiding update within ``max_aiding_age_s``; free-inertial coasting is dead
-        reckoning, not a fix (docs/fusion.md, "Fix validity"). Returns (valid, reason if not)."""
-        c = self.cfg
-        why = []
-        gnss_age_s = t_gps_s - self.t_last_gnss_s
-        aid_age_s = t_gps_s - self.t_last_aiding_s
-        aided = self.multisensor and aid_age_s <= c.max_aiding_age_s + _TOL_S
-        if not (gnss_age_s <= c.max_inertial_coast_s + _TOL_S or aided):
-            coast = f"inertial coasting {gnss_age_s:.1f} s without GNSS"
-            if self.multisensor:
-                coast += (
-                    f" and {aid_age_s:.1f} s without odometer/visual aiding"
-                    if np.isfinite(aid_age_s)
-                    else " and without odometer/visual aiding"
-                )
-            why.append(coast)
-        if not sigma_h_m <= c.valid_sigma_h_m:
-            why.append(f"horizontal sigma {sigma_h_m:.1f} m above valid_sigma_h_m {c.valid_sigma_h_m:g} m")
-        return not why, "; ".join(why)
+        """Is the solution at ``t_gps_s`` a positioning fix? (``fusion.tc_fix.fix_validity``: free
+        inertial coasting is dead reckoning, not a fix.) Returns (valid, reason if not)."""
+        return fix_validity(
+            self.cfg, self.multisensor, t_gps_s, self.t_last_gnss_s, self.t_last_aiding_s, sigma_h_m
+        )
 
     def _correct(self, dx: np.ndarray) -> None:
         yaw0 = self._yaw()
@@ -552,39 +334,8 @@ class TcNavigator:
 
     # ------------------------------------------------------------------ output
     def _fix(self, t: float, block: MeasurementBlock, used: np.ndarray) -> Fix:
-        pos = self.ins.pos_ecef_m + self.ins.vel_ecef_mps * (t - self.ins.t_gps_s)
-        r = self._ned[:2]
-        sigma_h = float(np.sqrt(np.trace(r @ self.kf.P[POS, POS] @ r.T)))
-        valid, self.invalid_reason = self.fix_validity(t, sigma_h)
-        pr = [i for i, k in enumerate(block.kinds) if k == "pr" and used[i]]
-        prns = tuple(block.prns[i] for i in pr)
-        pdop = hdop = vdop = float("nan")
-        if len(pr) >= 4:
-            g = np.c_[-block.H[pr][:, POS], np.ones(len(pr))]
-            try:
-                q = np.linalg.inv(g.T @ g)[:3, :3]
-                enu = np.stack([self._ned[1], self._ned[0], -self._ned[2]])
-                qe = enu @ q @ enu.T
-                pdop, hdop, vdop = (
-                    float(np.sqrt(np.trace(q))),
-                    float(np.sqrt(qe[0, 0] + qe[1, 1])),
-                    float(np.sqrt(qe[2, 2])),
-                )
-            except np.linalg.LinAlgError:
-                pass
-        return Fix(
-            t,
-            pos,
-            self.ins.vel_ecef_mps.copy(),
-            self.clock.bias_gps_m,
-            self.clock.drift_mps,
-            len(prns),
-            valid,
-            pdop,
-            hdop,
-            vdop,
-            prns,
-        )
+        valid, self.invalid_reason = self.fix_validity(t, horizontal_sigma_m(self.kf.P, self._ned))
+        return solution_fix(t, self.ins, self.clock, valid, block, used, self._ned)
 
 
 def build_tc(config: TcConfig | Mapping | None = None, nav=None) -> TcNavigator:

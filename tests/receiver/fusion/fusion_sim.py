@@ -21,7 +21,8 @@ from replaybench.gnss.atmosphere import klobuchar_delay_m, saastamoinen_delay_m
 from replaybench.gnss.orbit import geometric_range, sat_clock
 from replaybench.gnss.rinex import default_nav_path, read_nav
 from replaybench.receiver.config import PvtConfig
-from replaybench.receiver.fusion.gnss_updates import LAMBDA_L1_M, SatelliteSource, cn0_variance, spp_fix
+from replaybench.receiver.fusion.gnss_updates import LAMBDA_L1_M, SatelliteSource, cn0_variance
+from replaybench.receiver.fusion.snapshot_fix import spp_fix
 from replaybench.synth.imu import ImuConfig
 from replaybench.synth.odometer import OdometerConfig
 from replaybench.synth.sensors import SensorsConfig, generate_sensor_logs

@@ -34,7 +34,8 @@ from replaybench.receiver.fusion.gnss_updates import (
     predict_satellites,
 )
 from replaybench.receiver.fusion.ins import InsState
-from replaybench.receiver.fusion.tc import TcConfig, build_tc, build_tc_ms, tc_config_from
+from replaybench.receiver.fusion.tc import build_tc, build_tc_ms
+from replaybench.receiver.fusion.tc_config import TcConfig, tc_config_from
 from replaybench.synth.imu import ImuConfig, ImuSimulator
 from replaybench.synth.odometer import OdometerConfig
 from replaybench.synth.sensors import SensorsConfig, sensor_seed
