@@ -9,6 +9,7 @@ odometer / visual updates keep arriving (``tc-ms``); free inertial coasting is v
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Iterator
 
 import numpy as np
@@ -94,7 +95,7 @@ class CoupledReceiver:
             follow_steering(self.nav, ep)
             self.n_fused += int(self.nav.initialised)
             reason = "" if fix.valid else invalid_reason(self.nav, ep)
-            out.append(EpochOutput(ep.t_gps_s, fix, reason, ep.observations, ep.channels))
+            out.append(dataclasses.replace(ep, fix=fix, reason=reason))  # sample index, observations kept
         return out
 
     def summary(self) -> dict:

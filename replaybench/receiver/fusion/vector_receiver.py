@@ -173,7 +173,7 @@ class VectorReceiver:
                 if fix.valid and ep.t_gps_s - self._t_init_s >= self.engage_after_s:
                     self._ready = True
             reason = "" if fix.valid else invalid_reason(nav, ep)
-            out.append(EpochOutput(ep.t_gps_s, fix, reason, ep.observations, ep.channels))
+            out.append(dataclasses.replace(ep, fix=fix, reason=reason))  # sample index, observations kept
         return out
 
     # ---------------------------------------------------------------- hand-over
@@ -265,7 +265,7 @@ class VectorReceiver:
         ]
         why = self.filt.navigator.invalid_reason or "solution not valid"
         reason = "" if fix.valid else f"vector tracking: {why}"
-        return EpochOutput(ep.t_gps_s, fix, reason, ep.observations, status)
+        return dataclasses.replace(ep, fix=fix, reason=reason, channels=status)
 
     def _step(self, sample: int, first: bool) -> None:
         """One grid point: residuals of the period that ended, filter update, NCO commands."""

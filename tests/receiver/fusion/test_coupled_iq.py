@@ -1,13 +1,17 @@
 """The coupled modes on IQ: scalar tracking + the TC EKF over the recording's sensor logs."""
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from replaybench.core.records import Fix, IqBlock
 from replaybench.core.sensors import IMU_DTYPE, ODOMETER_DTYPE
 from replaybench.pipeline.run import load_run_file, run_spec
-from replaybench.receiver.fusion.coupled import sensor_batches
+from replaybench.receiver.fusion.coupled import CoupledReceiver, sensor_batches
+from replaybench.receiver.fusion.tc import build_tc
+from replaybench.receiver.scalar import EpochOutput
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -22,6 +26,16 @@ def test_sensor_batches_are_time_ordered_and_complete():
     assert firsts == sorted(firsts)
     assert sum(r.size for t, r in out if t == "/imu") == 4000
     assert sum(r.size for t, r in out if t == "/odometer") == 10
+
+
+def test_coupled_epochs_keep_the_sample_index_of_the_scalar_epoch():
+    """The fused epoch output keeps the scalar epoch's receive-instant sample index (and its
+    observations), only the fix is the navigator's (the wrapped receiver's epochs are stubbed)."""
+    fix = Fix(100.0, np.array([4.0e6, 3.0e6, 3.9e6]), np.zeros(3), 0.0, 0.0, 6, True)
+    ep = EpochOutput(100.0, fix, "", [], [], 12_345.25)
+    rx = CoupledReceiver(SimpleNamespace(process_block=lambda block: [ep]), build_tc({}, {}))
+    (out,) = rx.process_block(IqBlock(np.zeros(1000, np.complex64), 0, 0, 4.0e6))
+    assert out.fix.valid and out.sample_index == 12_345.25 and out.observations is ep.observations
 
 
 @pytest.mark.slow

@@ -12,13 +12,14 @@ import pytest
 
 from replaybench.core.constants import CA_CHIP_RATE_HZ, F_L1_HZ
 from replaybench.core.errors import ConfigError
+from replaybench.core.records import Fix, IqBlock
 from replaybench.kernels import track_kernels as tk
 from replaybench.pipeline.run import load_run_file, run_spec
 from replaybench.receiver.config import ReceiverConfig
 from replaybench.receiver.fusion.vector import NcoCommand, build_utc
 from replaybench.receiver.fusion.vector_receiver import VectorChannel, VectorReceiver, carrier_error_hz
 from replaybench.receiver.registry import available_modes
-from replaybench.receiver.scalar import ScalarReceiver
+from replaybench.receiver.scalar import EpochOutput, ScalarReceiver
 
 REPO = Path(__file__).resolve().parents[3]
 FS = 4.0e6
@@ -78,6 +79,28 @@ def test_period_must_match_the_coherent_integration():
     scalar = ScalarReceiver(cfg, FS)
     with pytest.raises(ConfigError, match="coherent_ms_after_bitsync"):
         VectorReceiver(scalar, build_utc({}, {}), period_ms=20)
+
+
+def _epoch_at(t_gps_s: float, sample_index: float) -> EpochOutput:
+    """A scalar receiver's output epoch with a valid fix at rest and its receive-instant sample."""
+    fix = Fix(t_gps_s, np.array([4.0e6, 3.0e6, 3.9e6]), np.zeros(3), 0.0, 0.0, 6, True)
+    return EpochOutput(t_gps_s, fix, "", [], [], sample_index)
+
+
+def test_vector_receiver_epochs_keep_the_sample_index_of_the_scalar_epoch():
+    """Both phases put the scalar epoch's receive-instant sample index on their own output (it places
+    the observations against the truth, bench/receiver_accuracy.py): the wrapped receiver's epochs
+    are stubbed, the fused fix of phase 2 comes from a stub tracker (no hand-over needed)."""
+    scalar = ScalarReceiver(ReceiverConfig(), FS)
+    rx = VectorReceiver(scalar, build_utc({}, {}))
+    scalar.process_block = lambda block: [_epoch_at(100.0, 12_345.25)]
+    (ep,) = rx.process_block(IqBlock(np.zeros(1000, np.complex64), 0, 0, FS))  # phase 1: scalar + TC
+    assert rx.vt is None and ep.fix.valid and ep.sample_index == 12_345.25
+    vector_fix = Fix(100.02, np.array([4.0e6, 3.0e6, 3.9e6]), np.zeros(3), 0.0, 0.0, 6, True)
+    rx.vt = SimpleNamespace(fix=lambda t_gps_s: vector_fix)
+    scalar.process_block = lambda block: [_epoch_at(100.02, 92_345.25)]
+    (ep,) = rx.process_block(IqBlock(np.zeros(1000, np.complex64), 20_000_000, 80_000, FS))  # phase 2
+    assert ep.fix is vector_fix and ep.sample_index == 92_345.25
 
 
 def _kart(tmp_path, mode: str, impairments=(), **receiver):
