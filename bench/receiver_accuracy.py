@@ -13,6 +13,10 @@ fix; that steering, c·(t_rx − stamp), is the same for every satellite and is 
 the error printed is the pseudorange error itself (raw code pseudoranges, not carrier smoothed),
 not a residual after a per-epoch common-mode fit.
 
+C/N0 reference: /gnss/truth ``cn0_filtered_dbhz``, the antenna level (``C/N0 ant``) less the
+front-end filter's loss for a correlator (0.23 dB at 2.5 MHz); the bias and the closed-form σ use
+it. A recording without that column (older files) falls back to the antenna value.
+
 Closed form (REFERENCE.md, early-minus-late power DLL, wide front end):
 σ² [chip²] = (Bn·D/(2c))·[1 + 2/((2 − D)·T·c)], c = C/N0 linear. Printed for the receiver's DLL
 after bit sync (``tracking.dll_bw_narrow_hz``, ``early_late_chips``, ``coherent_ms_after_bitsync``)
@@ -33,6 +37,7 @@ sys.path.insert(0, str(REPO))
 
 from replaybench.core.constants import C_MPS  # noqa: E402
 from replaybench.core.frames import geodetic_to_ecef  # noqa: E402
+from replaybench.core.sensors import truth_cn0_filtered_dbhz  # noqa: E402
 from replaybench.gnss.rinex import parse_nav  # noqa: E402
 from replaybench.pipeline.synthesize import synthesize_file  # noqa: E402
 from replaybench.receiver.config import ReceiverConfig  # noqa: E402
@@ -154,13 +159,16 @@ def main() -> None:
     bn, d, t_coh = tr.dll_bw_narrow_hz, tr.early_late_chips, tr.coherent_ms_after_bitsync * 1e-3
     print(f"\nDLL after bit sync: Bn = {bn:g} Hz, D = {d:g} chip, T = {t_coh * 1e3:g} ms; statistics after "
           f"{args.settle:g} s; raw code pseudoranges at {cfg.pvt.rate_hz:g} Hz")
-    head = (f"{'PRN':>4} {'C/N0':>6} {'seen s':>6} {'n':>5} {'rms m':>7} {'mean m':>7} {'std m':>7} "
+    head = (f"{'PRN':>4} {'C/N0 ant':>8} {'C/N0':>6} {'seen s':>6} {'n':>5} {'rms m':>7} {'mean m':>7} "
+            f"{'std m':>7} "
             f"{'σ DLL m':>8} {'σ ref m':>8} {'ms err':>6} {'C/N0 est':>8} {'bias dB':>7} {'lock':>6}")
     print(head)
     print("-" * len(head))
     for prn in sorted(LEVELS, key=LEVELS.get):
         rows = truth[truth["prn"] == prn]
-        level_true = float(np.nanmean(rows["cn0_dbhz"]))
+        level_ant = float(np.nanmean(rows["cn0_dbhz"]))
+        filtered = truth_cn0_filtered_dbhz(rows)
+        level_true = float(np.nanmean(filtered)) if filtered is not None else level_ant
         cn0_est, lock, seen = _channel_stats(epochs, prn, args.settle, t_start, tr.pll_lock_min)
         e = errs.get(prn, np.zeros((0, 2)))
         e = e[e[:, 0] >= args.settle] if e.size else e
@@ -171,15 +179,17 @@ def main() -> None:
         std = float(np.std(good)) if good.size else math.nan
         sig_rx, sig_ref = dll_sigma_m(level_true, bn, d, t_coh), dll_sigma_m(level_true, 1.0, 1.0, 1e-3)
         bias = cn0_est - level_true
-        print(f"{prn:>4} {level_true:>6.1f} {seen:>6.1f} {good.size:>5} {rms:>7.2f} {mean:>7.2f} {std:>7.2f} "
-              f"{sig_rx:>8.2f} {sig_ref:>8.2f} {bad:>6} {cn0_est:>8.2f} {bias:>+7.2f} {lock:>6.1%}")
+        print(f"{prn:>4} {level_ant:>8.1f} {level_true:>6.2f} {seen:>6.1f} {good.size:>5} {rms:>7.2f} "
+              f"{mean:>7.2f} {std:>7.2f} {sig_rx:>8.2f} {sig_ref:>8.2f} {bad:>6} {cn0_est:>8.2f} "
+              f"{bias:>+7.2f} {lock:>6.1%}")
     others = [p for p in errs if p not in LEVELS]
     if others:
         allo = np.concatenate([errs[p][errs[p][:, 0] >= args.settle, 1] for p in others])
         allo = allo[np.abs(allo) <= MAX_ERR_M]
         print(f"other satellites ({len(others)}, 36 dB-Hz at zenith): rms {np.sqrt(np.mean(allo**2)):.2f} m, "
               f"mean {np.mean(allo):+.2f} m, {allo.size} observations")
-    print("σ DLL: closed form for the receiver's DLL; σ ref: REFERENCE.md's Bn = 1 Hz, D = 1, T = 1 ms;\n"
+    print("C/N0 ant: truth at the antenna; C/N0: after the front-end filter (bias and σ use it);\n"
+          "σ DLL: closed form for the receiver's DLL; σ ref: REFERENCE.md's Bn = 1 Hz, D = 1, T = 1 ms;\n"
           "seen s: first epoch listing the PRN; ms err: off by > 1 km; "
           "lock: epochs in TRACK_BIT with cos 2Δφ ≥ pll_lock_min")
 

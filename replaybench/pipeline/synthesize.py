@@ -3,7 +3,9 @@ through the recording store (the only place where synth meets store).
 
 The recording holds /iq/L1 (100 ms blocks), /nav (the RINEX file verbatim plus parsed records),
 /reference, /imu, /odometer, /visual (as configured), /gnss/truth (10 Hz, per satellite) and
-provenance {kind: synthesized, seed, scenario name, scenario text, duration}. The store writes
+provenance {kind: synthesized, seed, scenario name, scenario text, duration, PRNs, and
+frontend_filter_loss_db: the C/N0 loss of the front-end filter, the difference between the truth's
+cn0_dbhz and cn0_filtered_dbhz}. The store writes
 to a temporary file and renames it on success, so a failure leaves nothing behind."""
 
 from __future__ import annotations
@@ -68,7 +70,7 @@ def synthesize(scenario: Scenario, out, *, base_dir: Path | str = ".", scenario_
     fe = scenario.frontend
     provenance = {"kind": "synthesized", "seed": scenario.seed, "scenario": scenario.name,
                   "duration_s": gen.duration_s, "scenario_text": scenario_text,
-                  "prns": [int(p) for p in gen.prns]}
+                  "prns": [int(p) for p in gen.prns], "frontend_filter_loss_db": gen.filter_loss_db}
     frontend = (f"synthesized GPS L1 C/A, fs {fe.sample_rate_hz:g} Hz, bandwidth {fe.bandwidth_hz} Hz, "
                 f"{fe.sample_format} {gen.bits} bit")
     t0_s = scenario.start_gps_ns / NS_PER_S

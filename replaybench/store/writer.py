@@ -22,7 +22,7 @@ from replaybench.core.errors import ConfigError
 from replaybench.core.gpstime import NS_PER_S, format_gps_time
 from replaybench.core.records import BandInfo
 from replaybench.core.sampleformat import SampleFormat, get_format
-from replaybench.core.sensors import SENSOR_TOPICS
+from replaybench.core.sensors import SENSOR_TOPICS, conform_sensor_rows
 from replaybench.store.format import (
     FORMAT_VERSION,
     IQ_ENCODING,
@@ -204,14 +204,12 @@ class RecordingWriter:
 
     # -- sensors ---------------------------------------------------------------------------------
     def write_sensor(self, topic: str, rows: np.ndarray) -> None:
-        """Append rows (structured array with the topic's dtype from core.sensors.SENSOR_TOPICS),
-        in non-decreasing ``t_gps_s``; batched into ~1 s messages."""
+        """Append rows (structured array with the topic's dtype from core.sensors.SENSOR_TOPICS,
+        or an older layout of it: core.sensors.conform_sensor_rows), in non-decreasing
+        ``t_gps_s``; batched into ~1 s messages."""
         self._check_open()
         st = self._sensor(topic)
-        rows = np.asarray(rows)
-        if rows.dtype != st.dtype:
-            raise ConfigError(f"rows for {topic} must have dtype {st.dtype.descr}, got {rows.dtype.descr}")
-        rows = rows.reshape(-1)
+        rows = conform_sensor_rows(topic, np.asarray(rows)).reshape(-1)
         if rows.size == 0:
             return
         t = rows["t_gps_s"]
@@ -229,7 +227,7 @@ class RecordingWriter:
         self._check_open()
         st = self._sensor(topic)
         self._flush_sensor(st, final=True)
-        self._emit_sensor(st, np.asarray(rows, dtype=st.dtype))
+        self._emit_sensor(st, conform_sensor_rows(topic, np.asarray(rows)).reshape(-1))
 
     def _sensor(self, topic: str) -> _SensorState:
         if topic not in self._sensors:

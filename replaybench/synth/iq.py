@@ -14,7 +14,9 @@ on (scenario, seed, b). For each block:
 4. kernels (replaybench.kernels.synth_kernels): ray sum, counter-based thermal noise,
    zero-phase front-end FIR, AGC gain and quantizer.
 
-The truth (GNSS_TRUTH_DTYPE) is reported at the first sample of every block (10 Hz)."""
+The truth (GNSS_TRUTH_DTYPE) is reported at the first sample of every block (10 Hz): C/N0 at the
+antenna (``cn0_dbhz``) and after the front-end filter (``cn0_filtered_dbhz`` = cn0_dbhz −
+``filter_loss_db``, replaybench.synth.iq_frontend.ca_filter_loss_db of the taps as built)."""
 
 from __future__ import annotations
 
@@ -39,6 +41,7 @@ from replaybench.synth.clock import ReceiverClock
 from replaybench.synth.environment import NodeView, OpenSkyConfig, RayPlan, plan_rays
 from replaybench.synth.iq_frontend import (
     SUBSAMPLE_Q,
+    ca_filter_loss_db,
     code_tables,
     filter_power_gain,
     frontend_taps,
@@ -123,6 +126,9 @@ class IqGenerator:
         self._bits, self._t_ref_ns = self._nav_bits(ephs, nav)
         self.taps = frontend_taps(self.fs, fe.bandwidth_hz, fe.filter_taps,
                                   real_if_hz=fe.if_freq_hz if fe.is_real else None)
+        # C/N0 loss of the front end for a correlator with an unfiltered replica (truth cn0_filtered_dbhz)
+        self.filter_loss_db = (ca_filter_loss_db(self.taps, self.fs, fe.if_freq_hz) if self.taps.size > 1
+                               else 0.0)
         self._amp_scale = math.sqrt(2.0) if fe.is_real else 1.0  # real IF: √2·Re(s) keeps power A²
         self.half = (self.taps.size - 1) // 2
         self.quantizer = quantizer_for(fe.sample_format, self.bits, fe.full_scale_sigma,
@@ -293,6 +299,7 @@ class IqGenerator:
         power = np.bincount(rays.sat, weights=rays.amp[:, 1].astype(float) ** 2, minlength=k)
         with np.errstate(divide="ignore"):
             rows["cn0_dbhz"] = np.where(power > 0, 10.0 * np.log10(power * self.fs / 2.0), np.nan)
+        rows["cn0_filtered_dbhz"] = rows["cn0_dbhz"] - self.filter_loss_db
         rows["code_phase_chips"] = np.mod(chips[:k, 1], CA_CODE_LENGTH)
         rows["carrier_phase_cycles"] = phase[:k, 1] - self.scenario.frontend.if_freq_hz * geo.tau_s[1]
         rows["visible"] = visible[:, 1].astype(np.uint8)

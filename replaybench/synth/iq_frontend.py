@@ -5,8 +5,9 @@ Amplitude and noise (REFERENCE.md, noise and C/N0): the complex thermal noise be
 front-end filter has σ² = 2 per complex sample (σ = 1 per component), so N0 = 2/fs, and a
 satellite received with C/N0 = c (linear) has complex amplitude A = sqrt(c·N0) = sqrt(2c/fs).
 The front-end filter has unit gain at DC, so the in-band N0 is unchanged; the satellite loses
-the part of its power outside the band (≈ 0.3 dB for 2.5 MHz). The AGC then scales the
-filtered noise to a fixed fraction of full scale:
+the part of its power outside the band: a correlator with an unfiltered replica measures a C/N0
+lower by ca_filter_loss_db (0.23 dB for 2.5 MHz, 15 taps, 4 Msps), the /gnss/truth column
+cn0_filtered_dbhz. The AGC then scales the filtered noise to a fixed fraction of full scale:
 
 * ≥ 8-bit formats: σ_filtered = (2^(b−1) − 1)/full_scale_sigma LSB per component, rounding to
   the nearest integer, clipping at ±(2^(b−1) − 1) (ci16: σ = 8191.75, ci8: σ = 31.75 LSB);
@@ -25,16 +26,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import firwin
+from scipy.signal import firwin, freqz
 from scipy.special import ndtri
 
-from replaybench.core.constants import CA_CODE_LENGTH
+from replaybench.core.constants import CA_CHIP_RATE_HZ, CA_CODE_LENGTH
 from replaybench.core.errors import ConfigError
 from replaybench.dsp.codes import ca_code
 from replaybench.dsp.quantize import optimum_step_sigma
 
 __all__ = ["SUBSAMPLE_Q", "code_tables", "gauss_table", "frontend_taps", "Quantizer", "quantizer_for",
-           "filter_power_gain", "ca_filter_loss_db"]
+           "filter_power_gain", "ca_sampled_psd", "ca_filter_loss_db"]
 
 SUBSAMPLE_Q = 8  # code-table rows per sample (linear interpolation between rows)
 
@@ -86,20 +87,51 @@ def filter_power_gain(taps: np.ndarray) -> float:
     return float(np.sum(np.asarray(taps, dtype=np.float64) ** 2))
 
 
-def ca_filter_loss_db(taps: np.ndarray, samples_per_ms: int) -> float:
-    """Post-correlation C/N0 loss [dB] of the filter for a C/A signal correlated with an
-    unfiltered replica: (Σ_f H·S)² / Σ_f |H|²·S over the code's line spectrum S (periodic code
-    sampled at N samples per ms, zero-phase filter)."""
-    n = int(samples_per_ms)
-    code = ca_code(1)[np.floor(np.arange(n) * CA_CODE_LENGTH / n).astype(np.int64)]
-    spec = np.abs(np.fft.fft(code)) ** 2
-    spec /= spec.sum()
+_N_GRID = 4096  # frequency points over one sample-rate period (the integrand is a trig polynomial)
+_N_ALIAS = 256  # sinc² images summed on each side of the Nyquist band
+
+
+def ca_sampled_psd(f_hz: np.ndarray, sample_rate_hz: float, n_alias: int = _N_ALIAS) -> np.ndarray:
+    """Power spectral density [1/Hz] of the C/A code point-sampled at ``sample_rate_hz``, as the
+    code tables do: the chip-rate sinc² of a random ±1 code, (1/R_c)·sinc²(f/R_c) with
+    R_c = 1.023 MHz (IS-GPS-200 §3.3.1.1), folded into the sample-rate band (images f − k·fs,
+    |k| ≤ n_alias). Its integral over one period is 1 (unit sample power) up to the omitted
+    images (~R_c/(π²·n_alias·fs))."""
+    f = np.asarray(f_hz, dtype=float)
+    k = np.arange(-n_alias, n_alias + 1, dtype=float) * float(sample_rate_hz)
+    out = np.zeros(f.shape)
+    for shift in k:  # one image at a time: (F,) temporaries only
+        out += np.sinc((f - shift) / CA_CHIP_RATE_HZ) ** 2
+    return out / CA_CHIP_RATE_HZ
+
+
+def ca_filter_loss_db(taps: np.ndarray, sample_rate_hz: float, signal_freq_hz: float = 0.0,
+                      n_grid: int = _N_GRID) -> float:
+    """C/N0 loss [dB] of the front-end filter for a C/A signal centred at ``signal_freq_hz``
+    (the IF) that a correlator measures with an unfiltered replica:
+
+        L = −10·log10[ (∫ H·S df)² / (∫ H²·S df · ∫ S df) ]
+
+    over one sample-rate period, H the zero-phase response of ``taps`` (scipy.signal.freqz on
+    a uniform grid of ``n_grid`` points), S = ca_sampled_psd(f − signal_freq_hz): the filtered
+    prompt keeps ∫ H·S of the amplitude, the filtered white noise correlated with the replica
+    has variance ∝ ∫ H²·S. For an ideal (brick-wall) filter this is the power fraction of S in
+    the band; a gentle roll-off loses less, since the noise is filtered too. The quantizer is not
+    included (its loss: replaybench.dsp.quantize.quantization_loss_db)."""
     h = np.asarray(taps, dtype=np.float64)
+    if h.ndim != 1 or h.size % 2 == 0:
+        raise ConfigError(f"front-end taps must be a 1-D odd-length (zero-phase) filter, got shape {h.shape}")
+    if n_grid < 4 * h.size:
+        raise ConfigError(f"n_grid must be at least 4 × the number of taps ({4 * h.size}), got {n_grid}")
+    fs = float(sample_rate_hz)
+    f = (np.arange(n_grid) + 0.5) / n_grid * fs - fs / 2.0  # midpoints: exact for trig polynomials
+    _, resp = freqz(h, 1.0, worN=f, fs=fs)
     half = (h.size - 1) // 2
-    freqs = np.fft.fftfreq(n)
-    lag = (np.arange(h.size) - half)[None, :]
-    resp = np.real(np.sum(h[None, :] * np.exp(-2j * np.pi * freqs[:, None] * lag), axis=1))
-    return float(-10.0 * np.log10(np.sum(resp * spec) ** 2 / np.sum(resp**2 * spec)))
+    resp = np.real(resp * np.exp(2j * np.pi * f * half / fs))  # remove the linear phase of the causal form
+    psd = ca_sampled_psd(f - signal_freq_hz, fs)
+    gain = np.sum(resp * psd)  # the common grid step cancels in the ratio
+    noise = np.sum(resp**2 * psd)
+    return float(-10.0 * np.log10(gain**2 / (noise * np.sum(psd))))
 
 
 @dataclass(frozen=True, slots=True)

@@ -35,6 +35,10 @@ def test_synth_writes_every_topic(tmp_path):
         assert rec.nav_text() == (REPO / "scenarios" / "data" / "brdc0010.22n").read_text()
         truth = rec.read_sensor("/gnss/truth")
         assert truth.size == 10 * 10  # 10 Hz × 10 satellites
+        # 2.5 MHz, 15 taps, 4 Msps: 0.229 dB (tests/synth/test_filter_loss.py), once in the metadata
+        assert prov["frontend_filter_loss_db"] == pytest.approx(0.229, abs=0.005)
+        loss = truth["cn0_dbhz"] - truth["cn0_filtered_dbhz"]
+        np.testing.assert_allclose(loss, prov["frontend_filter_loss_db"], atol=1e-9)
         np.testing.assert_allclose(np.unique(truth["t_gps_s"]) - rec.start_gps_ns / 1e9, np.arange(10) * 0.1,
                                    atol=1e-6)
         ref = rec.read_sensor("/reference")

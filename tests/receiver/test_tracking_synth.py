@@ -76,7 +76,8 @@ def test_tracking_kept_at_25_dbhz_with_a_15_hz_pll(run):
         assert PRN in st, f"PRN {PRN} dropped at {ep.t_gps_s - t0:.1f} s"
         ch = st[PRN]
         assert ch.mode == "TRACK_BIT" and ch.bit_sync
-        assert ch.cn0_dbhz == pytest.approx(25.0, abs=2.0)
+        # against the truth after the front-end filter (what a correlator can measure)
+        assert ch.cn0_dbhz == pytest.approx(_truth_at(truth, PRN, "cn0_filtered_dbhz", ep.t_gps_s), abs=2.0)
         # the carrier NCO stays near the truth (a 20-ms Costas false lock sits at ±25 Hz)
         assert abs(ch.doppler_hz - _truth_at(truth, PRN, "doppler_hz", ep.t_gps_s)) < 10.0
         obs = {o.prn: o for o in ep.observations}

@@ -12,7 +12,6 @@ from replaybench.core.constants import C_MPS, F_L1_HZ
 from replaybench.core.sampleformat import decode_samples
 from replaybench.dsp.codes import ca_code
 from replaybench.pipeline.synthesize import build_generator
-from replaybench.synth.iq_frontend import ca_filter_loss_db
 from replaybench.synth.scenario import parse_scenario
 
 REPO = Path(__file__).resolve().parents[2]
@@ -70,9 +69,11 @@ def test_post_correlation_cn0_matches_configuration(cn0):
     signals = {"prns": [prn], "cn0_overrides_dbhz": {prn: cn0}, "nav_data": False}
     gen = generator(duration_s=2.0, signals=signals, clock={"h0": 0.0, "h_2": 0.0})
     got = measured_cn0_dbhz(gen, prn, 20)
-    loss = ca_filter_loss_db(gen.taps, 4000)
+    row = gen.block(0).truth[0]
+    assert row["cn0_dbhz"] == pytest.approx(cn0)
+    loss = row["cn0_dbhz"] - row["cn0_filtered_dbhz"]
     assert 0.1 < loss < 0.6  # 2.5 MHz front end: REFERENCE.md 0.22–0.44 dB for 4/2 MHz bands
-    assert abs(got - (cn0 - loss)) < 0.5, (got, cn0, loss)
+    assert abs(got - row["cn0_filtered_dbhz"]) < 0.5, (got, cn0, loss)
     assert abs(got - cn0) < 1.0
 
 
