@@ -9,7 +9,7 @@ from replaybench.campaign.repository import Repository
 from replaybench.core.errors import ConfigError, NotFoundError
 from replaybench.service.settings import Settings
 
-__all__ = ["RunNotReadyError", "run_view", "done_run_dir", "run_file"]
+__all__ = ["RunNotReadyError", "run_view", "done_run", "done_run_dir", "run_file"]
 
 _FILES = {
     "result.mcap": "result_mcap",
@@ -25,10 +25,18 @@ class RunNotReadyError(ConfigError):
     status_code = 409
 
 
-def run_view(repo: Repository, run_id: str) -> dict:
+def _row(repo: Repository, run_id: str):
     row = repo.get_run(run_id)
     if row is None:
         raise NotFoundError(f"run {run_id} does not exist")
+    return row
+
+
+def run_view(repo: Repository, run_id: str) -> dict:
+    return _view(_row(repo, run_id))
+
+
+def _view(row) -> dict:
     return {
         "run_id": row["run_id"],
         "name": row["name"],
@@ -46,13 +54,16 @@ def run_view(repo: Repository, run_id: str) -> dict:
     }
 
 
-def done_run_dir(settings: Settings, repo: Repository, run_id: str) -> Path:
-    row = repo.get_run(run_id)
-    if row is None:
-        raise NotFoundError(f"run {run_id} does not exist")
+def done_run(settings: Settings, repo: Repository, run_id: str) -> tuple[dict, Path]:
+    """The view and the directory of a finished run, from one lookup."""
+    row = _row(repo, run_id)
     if row["state"] != "done":
         raise RunNotReadyError(f"run {run_id} is {row['state']}; its results exist once it is done")
-    return settings.runs_dir / run_id
+    return _view(row), settings.runs_dir / run_id
+
+
+def done_run_dir(settings: Settings, repo: Repository, run_id: str) -> Path:
+    return done_run(settings, repo, run_id)[1]
 
 
 def run_file(settings: Settings, repo: Repository, run_id: str, name: str) -> Path:

@@ -15,7 +15,7 @@ from replaybench.campaign.repository import Repository, baselines
 from replaybench.core.errors import ConfigError, NotFoundError
 from replaybench.scoring.compare import compare_metrics
 from replaybench.service.deps import AdminUser, Hex16, ReadUser, RepoDep, RunUser, SettingsDep
-from replaybench.service.results import done_run_dir, run_view
+from replaybench.service.results import done_run
 
 __all__ = ["router"]
 
@@ -54,8 +54,7 @@ def list_baselines(repo: RepoDep, _: ReadUser) -> list[dict]:
 
 @router.post("", status_code=201)
 def create(body: BaselineIn, repo: RepoDep, settings: SettingsDep, _: RunUser) -> dict:
-    done_run_dir(settings, repo, body.run_id)
-    metrics = run_view(repo, body.run_id)["metrics"]
+    metrics = done_run(settings, repo, body.run_id)[0]["metrics"]
     try:
         with repo.tx(write=True) as c:
             repo.insert(
@@ -82,12 +81,8 @@ def get_baseline(name: Name, repo: RepoDep, _: ReadUser) -> dict:
 @router.get("/{name}/compare/{run_id}")
 def compare(name: Name, run_id: Hex16, repo: RepoDep, settings: SettingsDep, _: ReadUser) -> dict:
     base = _view(_get(repo, name))
-    done_run_dir(settings, repo, run_id)
-    return {
-        "baseline": name,
-        "run_id": run_id,
-        "metrics": compare_metrics(base["metrics"], run_view(repo, run_id)["metrics"]),
-    }
+    run = done_run(settings, repo, run_id)[0]
+    return {"baseline": name, "run_id": run_id, "metrics": compare_metrics(base["metrics"], run["metrics"])}
 
 
 @router.delete("/{name}", status_code=204)

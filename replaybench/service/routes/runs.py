@@ -10,7 +10,7 @@ from fastapi.responses import FileResponse
 from replaybench.scoring.compare import compare_metrics
 from replaybench.service.deps import Hex16, Hex16Query, ReadUser, RepoDep, SettingsDep
 from replaybench.service.plotting import RUN_PLOTS, available_plots, overlay_cdf, run_plot
-from replaybench.service.results import done_run_dir, run_file, run_view
+from replaybench.service.results import done_run, done_run_dir, run_file, run_view
 
 __all__ = ["router"]
 
@@ -32,9 +32,7 @@ def list_runs(
 
 @router.get("/compare")
 def compare(a: Hex16Query, b: Hex16Query, repo: RepoDep, settings: SettingsDep, _: ReadUser) -> dict:
-    ma, mb = (run_view(repo, x) for x in (a, b))
-    for m in (ma, mb):
-        done_run_dir(settings, repo, m["run_id"])
+    (ma, _), (mb, _) = (done_run(settings, repo, x) for x in (a, b))
     return {"a": a, "b": b, "metrics": compare_metrics(ma["metrics"], mb["metrics"])}
 
 
@@ -42,10 +40,8 @@ def compare(a: Hex16Query, b: Hex16Query, repo: RepoDep, settings: SettingsDep, 
 def compare_cdf(
     a: Hex16Query, b: Hex16Query, repo: RepoDep, settings: SettingsDep, _: ReadUser
 ) -> FileResponse:
-    dirs = [
-        (f"{tag}: {run_view(repo, x)['name']}", done_run_dir(settings, repo, x))
-        for tag, x in (("a", a), ("b", b))
-    ]
+    runs = [(tag, *done_run(settings, repo, x)) for tag, x in (("a", a), ("b", b))]
+    dirs = [(f"{tag}: {view['name']}", run_dir) for tag, view, run_dir in runs]
     return FileResponse(overlay_cdf(dirs, settings.cache_dir), media_type="image/svg+xml")
 
 
@@ -56,8 +52,7 @@ def get_run(run_id: Hex16, repo: RepoDep, _: ReadUser) -> dict:
 
 @router.get("/{run_id}/metrics")
 def metrics(run_id: Hex16, repo: RepoDep, settings: SettingsDep, _: ReadUser) -> dict:
-    done_run_dir(settings, repo, run_id)
-    return run_view(repo, run_id)["metrics"]
+    return done_run(settings, repo, run_id)[0]["metrics"]
 
 
 @router.get("/{run_id}/plots")
