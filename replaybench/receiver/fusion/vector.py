@@ -26,7 +26,12 @@ value of the thermal-jitter formula σ²_φ = (B_n/c)(1 + 1/(2Tc)) rad² (REFERE
 ``exclusion_cn0_dbhz`` (35 dB-Hz) for the scalar loop's B_n and T (15 Hz, 1 ms: 5.49e-3 rad²).
 By default (``phase_variance_source`` = "cn0") the variance is the formula at the channel's
 measured C/N0 with B_n = ``pll_bw_hz`` and the period's T; with "loop" the tracking loop passes the
-variance it measures on its own discriminator outputs (``measured_loop_phase_variance_rad2``).
+thermal phase-error variance it measures on the noise of its own 1-ms Costas outputs
+(``differenced_phase_variance_rad2``: first differences, blind to the receiver oscillator's phase
+noise, which is common to all channels and not a property of the channel's signal); with
+"loop-total" the total variance of its 20-ms discriminator outputs
+(``measured_loop_phase_variance_rad2``, which includes that oscillator noise: on IQ with a TCXO it
+exceeds the threshold on clean signals, docs/fusion.md).
 Excluded channels keep receiving NCO commands from the INS-propagated filter, so they stay aligned
 through outages and resume without re-acquisition."""
 
@@ -61,6 +66,7 @@ __all__ = [
     "VectorTracker",
     "pll_phase_variance_rad2",
     "measured_loop_phase_variance_rad2",
+    "differenced_phase_variance_rad2",
     "dll_single_variance_chip2",
     "fll_single_variance_hz2",
     "CHIP_M",
@@ -96,6 +102,24 @@ def measured_loop_phase_variance_rad2(
     return float(np.var(e, ddof=1) * g / (1.0 + g) + np.mean(e) ** 2)
 
 
+def differenced_phase_variance_rad2(
+    phase_diffs_rad: np.ndarray, loop_bw_hz: float, output_interval_s: float
+) -> float:
+    """Thermal phase-error variance of a PLL of noise bandwidth B_n measured from the first
+    differences Δ_k = d_k − d_{k−1} of Costas discriminator outputs d_k taken every ``output_interval_s``
+    T_d [rad²]: 2·B_n·T_d·σ²_n with σ²_n = var(Δ)/2 (the outputs' white noise; REFERENCE.md
+    σ²_loop = 2 B_n T σ²_single). With T_d = 1 ms and σ²_n = (1/(2T_d c))(1 + 1/(2T_d c)) this is
+    (B_n/c)(1 + 1/(2T_d c)), the thermal-jitter formula with the squaring loss of 1-ms outputs.
+    A phase that wanders slowly against the outputs' rate (receiver oscillator phase noise, the
+    loop's own corrections, dynamics) hardly enters the differences: a phase random walk of variance
+    q per second adds q·T_d/3 to σ²_n (3.3e-4 rad² for the synthesized TCXO, q = 0.98 rad²/s, at
+    1 ms; σ²_n is 0.18 rad² at 35 dB-Hz). The static phase error is not counted."""
+    x = np.asarray(phase_diffs_rad, dtype=float)
+    if x.size < 2:
+        return float("nan")
+    return float(2.0 * loop_bw_hz * output_interval_s * 0.5 * np.var(x, ddof=1))
+
+
 def dll_single_variance_chip2(cn0_dbhz, integration_s: float, spacing_chips: float) -> np.ndarray:
     """Variance of one early−late power discriminator output [chip²] (module docstring)."""
     c = 10.0 ** (np.asarray(cn0_dbhz, dtype=float) / 10.0)
@@ -120,10 +144,12 @@ class VectorConfig(BaseModel):
     threshold_integration_s: float = Field(1e-3, gt=0.0, le=0.1)  # T of the exclusion threshold
     exclusion_cn0_dbhz: float = Field(35.0, ge=0.0, le=60.0)
     # the tracking loop's phase-error variance: "cn0" = the thermal-jitter formula at the channel's
-    # measured C/N0; "loop" = measured on the channel's own Costas discriminator outputs
-    # (``measured_loop_phase_variance_rad2``; on IQ it is dominated by the vector carrier commands'
-    # jitter and excludes every channel even on a clean signal, docs/fusion.md)
-    phase_variance_source: Literal["cn0", "loop"] = "cn0"
+    # measured C/N0; "loop" = measured on the noise of the channel's 1-ms Costas outputs
+    # (``differenced_phase_variance_rad2``, blind to the receiver oscillator's common phase noise);
+    # "loop-total" = the total variance of its 20-ms Costas outputs
+    # (``measured_loop_phase_variance_rad2``; on IQ it is dominated by the synthesized TCXO's phase
+    # noise and excludes every channel even on a clean signal, docs/fusion.md)
+    phase_variance_source: Literal["cn0", "loop", "loop-total"] = "cn0"
     phase_variance_window_s: float = Field(0.5, gt=0.0, le=10.0)  # discriminator outputs used (on IQ)
     early_late_chips: float = Field(1.0, gt=0.0, lt=2.0)  # D, early-to-late spacing
     pr_floor_sigma_m: float = Field(0.5, ge=0.0)  # added to the discriminator noise (multipath etc.)

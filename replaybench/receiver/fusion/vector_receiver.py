@@ -52,6 +52,7 @@ from replaybench.receiver.fusion.vector import (
     NcoCommand,
     UltraTightFilter,
     VectorTracker,
+    differenced_phase_variance_rad2,
     measured_loop_phase_variance_rad2,
 )
 from replaybench.receiver.scalar import EpochOutput, ScalarReceiver
@@ -64,6 +65,7 @@ _LOG = logging.getLogger(__name__)
 _FAST_CN0_MS = 200  # prompts of the short C/N0 estimate [code periods]
 _FAST_CN0_EVERY = 5  # grid points between refreshes of the short C/N0 estimate (100 ms)
 _CODE_SIGN = -1.0  # kernel DLL output > 0: incoming code ahead of the replica (shorter range)
+_PROMPT_S = 1e-3  # one kernel row: one C/A code period
 
 
 def carrier_error_hz(prev_iq: tuple[float, float], cur_iq: tuple[float, float], gap_s: float) -> float:
@@ -90,8 +92,11 @@ class VectorChannel:
     cmd: NcoCommand | None = None  # command of the period that is running
     fast_cn0: float = math.nan  # short C/N0 estimate [dB-Hz] and grid points until its refresh
     fast_age: int = 0
-    # Costas discriminator outputs [rad] of the last closed intervals (phase-error variance)
+    # Costas discriminator outputs [rad] of the last closed intervals (phase-error variance, "loop-total")
     phase_errs: collections.deque = dataclasses.field(default_factory=collections.deque)
+    # first differences of the 1-ms Costas phases atan(Q/I) [rad] ("loop") and the last phase
+    phase_diffs: collections.deque = dataclasses.field(default_factory=collections.deque)
+    last_phase: float = math.nan
 
 
 class VectorReceiver:
@@ -129,6 +134,7 @@ class VectorReceiver:
         self.n_vector_steps = 0
         vcfg = filt.config
         self._n_phase = max(2, int(round(vcfg.phase_variance_window_s / self.period_s)))
+        self._n_diffs = max(2, int(round(vcfg.phase_variance_window_s / _PROMPT_S)))
         self._loop_bw_hz = scalar.cfg.tracking.pll_bw_narrow_hz  # the channel PLL after bit sync
         self._phase_source = vcfg.phase_variance_source
 
@@ -219,7 +225,8 @@ class VectorReceiver:
             ch.cfg = ch.cfg.model_copy(update={"lost_lock_s": math.inf})
             sc.params[i, tk.P_DLL_K] = 0.0
             self.vch[prn] = VectorChannel(
-                i, float(ch.hist[-1, tk.O_EPOCH]), phase_errs=collections.deque(maxlen=self._n_phase)
+                i, float(ch.hist[-1, tk.O_EPOCH]), phase_errs=collections.deque(maxlen=self._n_phase),
+                phase_diffs=collections.deque(maxlen=self._n_diffs),
             )
         self.t_engaged_s = t
         self._next_grid = sample
@@ -302,6 +309,8 @@ class VectorReceiver:
         if new.shape[0] == 0:
             return None
         vc.last_epoch = float(new[-1, tk.O_EPOCH])
+        if self._phase_source == "loop":
+            self._push_phase_diffs(vc, new)
         cum = np.cumsum(new[:, (tk.O_PI, tk.O_PQ, tk.O_CARR_FREQ)], axis=0)
         closes = np.flatnonzero(~np.isnan(new[:, tk.O_DLL_ERR]))
         if closes.size == 0:
@@ -328,13 +337,32 @@ class VectorReceiver:
             code_err, f_in - vc.cmd.carrier_freq_hz, self._cn0(ch, vc), t_int_s, self._phase_var(vc, t_int_s)
         )
 
+    @staticmethod
+    def _push_phase_diffs(vc: VectorChannel, rows: np.ndarray) -> None:
+        """Append the first differences of the rows' 1-ms Costas phases atan(Q/I) (insensitive to
+        data bits; phases and differences folded into [−π/2, π/2))."""
+        ph = np.arctan2(rows[:, tk.O_PQ], rows[:, tk.O_PI])
+        ph = np.mod(ph + 0.5 * math.pi, math.pi) - 0.5 * math.pi
+        prev = vc.last_phase
+        d = np.diff(ph, prepend=prev) if math.isfinite(prev) else np.diff(ph)
+        vc.phase_diffs.extend(np.mod(d + 0.5 * math.pi, math.pi) - 0.5 * math.pi)
+        vc.last_phase = float(ph[-1])
+
     def _phase_var(self, vc: VectorChannel, t_int_s: float) -> float | None:
-        """The channel PLL's phase-error variance measured on its last discriminator outputs
-        (``vector.measured_loop_phase_variance_rad2``; B_n = tracking.pll_bw_narrow_hz); None until
-        ``phase_variance_window_s`` of outputs have been seen (the tracker then uses C/N0)."""
-        if self._phase_source != "loop" or len(vc.phase_errs) < self._n_phase:
-            return None
-        return measured_loop_phase_variance_rad2(np.fromiter(vc.phase_errs, float), self._loop_bw_hz, t_int_s)
+        """The channel PLL's phase-error variance measured on its discriminator outputs over the
+        last ``phase_variance_window_s`` (B_n = tracking.pll_bw_narrow_hz): "loop" from the noise of
+        the 1-ms Costas phases (``vector.differenced_phase_variance_rad2``), "loop-total" from the
+        20-ms outputs of the loop (``vector.measured_loop_phase_variance_rad2``); None until the
+        window is full (the tracker then uses C/N0)."""
+        if self._phase_source == "loop" and len(vc.phase_diffs) >= self._n_diffs:
+            return differenced_phase_variance_rad2(
+                np.fromiter(vc.phase_diffs, float), self._loop_bw_hz, _PROMPT_S
+            )
+        if self._phase_source == "loop-total" and len(vc.phase_errs) >= self._n_phase:
+            return measured_loop_phase_variance_rad2(
+                np.fromiter(vc.phase_errs, float), self._loop_bw_hz, t_int_s
+            )
+        return None
 
     @staticmethod
     def _interval(

@@ -1,15 +1,17 @@
 """Fix validity of the fused solutions (TcNavigator.fix_validity) and the measured phase-error
-variance of a tracking loop (vector.measured_loop_phase_variance_rad2).
+variance of a tracking loop (vector.measured_loop_phase_variance_rad2,
+vector.differenced_phase_variance_rad2).
 
 A free-inertial solution is a fix only for ``max_inertial_coast_s`` after the last accepted GNSS
 update; odometer / visual aiding keeps the multi-sensor solution valid while its σ_h is small.
-The loop-variance estimator is checked against the closed-form thermal jitter of a simulated
-first-order phase loop."""
+The loop-variance estimators are checked against the closed-form thermal jitter (a simulated
+first-order phase loop; 1-ms outputs on an oscillator phase random walk)."""
 
 import numpy as np
 import pytest
 from fusion_sim import NAV, T0_GPS_S, make_run
 
+from replaybench.core.constants import F_L1_HZ
 from replaybench.core.errors import ConfigError
 from replaybench.receiver.fusion.tc import build_tc, build_tc_ms
 from replaybench.receiver.fusion.vector import (
@@ -17,6 +19,7 @@ from replaybench.receiver.fusion.vector import (
     VectorConfig,
     VectorTracker,
     build_utc,
+    differenced_phase_variance_rad2,
     measured_loop_phase_variance_rad2,
     pll_phase_variance_rad2,
 )
@@ -117,6 +120,28 @@ def test_measured_loop_variance_matches_the_thermal_jitter_of_the_loop():
     assert np.isnan(measured_loop_phase_variance_rad2(d[:1], bn_hz, t_s))
 
 
+def test_differenced_variance_is_the_thermal_jitter_and_ignores_an_oscillator_phase_walk():
+    """1-ms Costas outputs = a receiver-oscillator phase random walk (white FM h0 = 2e-20 at L1:
+    q = (2π f_L1)²·h0/2 ≈ 0.98 rad²/s, 0.14 rad per 20 ms, the synthesizer's TCXO) + white noise at
+    35 dB-Hz: the estimate is the thermal formula (B_n/c)(1 + 1/(2T c)) at T = 1 ms, with or without
+    the walk, while the raw output variance is dominated by the walk."""
+    rng = np.random.default_rng(11)
+    t_s, cn0, bn_hz, n = 1e-3, 35.0, 10.0, 40000
+    c = 10 ** (cn0 / 10)
+    sigma2_n = 1 / (2 * t_s * c) * (1 + 1 / (2 * t_s * c))
+    q_rad2ps = (2 * np.pi * F_L1_HZ) ** 2 * 2.0e-20 / 2
+    assert q_rad2ps == pytest.approx(0.98, rel=0.01)
+    noise = rng.normal(0.0, np.sqrt(sigma2_n), n)
+    walk = np.cumsum(rng.normal(0.0, np.sqrt(q_rad2ps * t_s), n))
+    closed_form = float(pll_phase_variance_rad2(cn0, bn_hz, t_s))
+    quiet = differenced_phase_variance_rad2(np.diff(noise), bn_hz, t_s)
+    walking = differenced_phase_variance_rad2(np.diff(noise + walk), bn_hz, t_s)
+    assert quiet == pytest.approx(closed_form, rel=0.03)
+    assert walking == pytest.approx(quiet, rel=0.01)
+    assert np.var(noise + walk) > 10 * sigma2_n  # what a total-variance estimate would see
+    assert np.isnan(differenced_phase_variance_rad2(np.array([0.1]), bn_hz, t_s))
+
+
 def test_phase_variance_source_selects_measured_or_cn0(outage_run):
     assert VectorConfig().phase_variance_source == "cn0"
     with pytest.raises(ConfigError, match="vector.phase_variance_source"):
@@ -132,10 +157,10 @@ def test_phase_variance_source_selects_measured_or_cn0(outage_run):
     # a strong channel (45 dB-Hz) whose loop measured a phase-error variance above the threshold
     r = ChannelResidual(0.0, 0.0, 45.0, 0.02, phase_error_var_rad2=0.05)
     excluded = {}
-    for source in ("cn0", "loop"):
+    for source in ("cn0", "loop", "loop-total"):
         vt = VectorTracker(nav, VectorConfig(phase_variance_source=source))
         vt.start_channel(1, 2.0e7, t)
         vt.update(t, {1: r})
         excluded[source] = vt.channels[1].excluded
         assert float(pll_phase_variance_rad2(45.0, 15.0, 0.02)) < vt.phase_variance_threshold_rad2 < 0.05
-    assert excluded == {"cn0": False, "loop": True}
+    assert excluded == {"cn0": False, "loop": True, "loop-total": True}

@@ -5,7 +5,11 @@
   commands from the INS/EKF) than in ``scalar`` tracking (DLL with carrier aiding, PLL frequency
   integrator), each detrended against the synthesized truth (geometric Doppler of /gnss/truth)
   and a quadratic;
-- the position NEES of ``tc`` against /reference is inside the 95 % χ² bounds."""
+- the position NEES of ``tc`` against /reference is inside the 95 % χ² bounds;
+- the phase-error variance measured on each vector channel's 1-ms Costas outputs
+  (``vector.phase_variance_source: loop``) is the thermal value at its C/N0 and excludes no clean
+  channel, while the total variance of its 20-ms outputs is dominated by the synthesized TCXO's
+  phase noise, common to every channel."""
 
 from pathlib import Path
 
@@ -20,6 +24,7 @@ from replaybench.pipeline.run import load_run_file
 from replaybench.pipeline.stages import synth_stage
 from replaybench.receiver.config import ReceiverConfig
 from replaybench.receiver.fusion.coupled import sensor_batches
+from replaybench.receiver.fusion.vector import measured_loop_phase_variance_rad2, pll_phase_variance_rad2
 from replaybench.receiver.registry import make_receiver
 from replaybench.store import open_recording
 
@@ -37,14 +42,14 @@ def kart_recording(tmp_path_factory) -> Path:
     return out
 
 
-def _replay(path: Path, mode: str, on_block):
+def _replay(path: Path, mode: str, on_block, cfg: ReceiverConfig | None = None):
     """Run ``mode`` over the recording block by block; ``on_block(rx, t_end_gps_s, epochs)``."""
     with open_recording(path) as rec:
         ref = rec.read_sensor("/reference")
         topics = {t: rec.read_sensor(t) for t in ("/imu", "/odometer", "/visual")}
         info = rec.bands["L1"]
         rx = make_receiver(
-            mode, ReceiverConfig(start="hot"), sample_rate_hz=info.sample_rate_hz,
+            mode, cfg or ReceiverConfig(start="hot"), sample_rate_hz=info.sample_rate_hz,
             if_freq_hz=info.if_freq_hz, nav=parse_nav(rec.nav_text()),
             approx_ecef_m=np.array([ref["x_m"][0], ref["y_m"][0], ref["z_m"][0]]),
             sensors=sensor_batches(topics),
@@ -144,3 +149,35 @@ def test_tc_position_nees_is_inside_the_95_percent_chi_square_bounds(kart_record
     lo, hi = chi2.ppf([0.025, 0.975], 3 * n) / n
     assert n >= 20
     assert lo <= float(np.mean(nees)) <= hi, (np.mean(nees), lo, hi)
+
+
+@pytest.mark.slow
+def test_measured_phase_variance_is_thermal_and_keeps_every_clean_channel(kart_recording):
+    """``loop`` source on the clean kart, at every block end from hand-over + 1 s: no vector channel
+    excluded, each channel's measured variance within 25 % of (B_n/c)(1 + 1/(2Tc)) at its C/N0
+    (B_n = the channel PLL's 10 Hz, T = 1 ms), and the total variance of its 20-ms Costas outputs
+    (``loop-total``) at least 5 times larger (receiver oscillator phase noise, not the channel)."""
+    rows = []
+
+    def grab(rx, t, _eps):
+        if not np.isfinite(rx.t_engaged_s) or t < rx.t_engaged_s + 1.0:
+            return
+        for vc in rx.vch.values():
+            v = rx._phase_var(vc, 0.02)  # noqa: SLF001 - the value the tracker was given
+            if v is None or vc.cmd is None:
+                continue
+            ch = rx.scalar.channels[vc.index]
+            total = measured_loop_phase_variance_rad2(np.fromiter(vc.phase_errs, float), 10.0, 0.02)
+            rows.append((ch.prn, v, float(pll_phase_variance_rad2(ch.cn0_dbhz, 10.0, 1e-3)), total,
+                         vc.cmd.excluded))
+
+    cfg = ReceiverConfig(start="hot", fusion={"vector": {"phase_variance_source": "loop"}})
+    rx = _replay(kart_recording, "utc", grab, cfg)
+    assert rx._loop_bw_hz == 10.0  # noqa: SLF001 - tracking.pll_bw_narrow_hz, the B_n used above
+    a = np.array(rows)
+    assert len(np.unique(a[:, 0])) >= 6 and a.shape[0] >= 500
+    assert not a[:, 4].any()
+    for prn in np.unique(a[:, 0]):
+        m = a[:, 0] == prn
+        assert np.median(a[m, 1]) == pytest.approx(np.median(a[m, 2]), rel=0.25), prn
+        assert np.median(a[m, 3]) > 5.0 * np.median(a[m, 1]), prn
