@@ -26,9 +26,10 @@ value of the thermal-jitter formula σ²_φ = (B_n/c)(1 + 1/(2Tc)) rad² (REFERE
 ``exclusion_cn0_dbhz`` (35 dB-Hz) for the scalar loop's B_n and T (15 Hz, 1 ms: 5.49e-3 rad²).
 By default (``phase_variance_source`` = "cn0") the variance is the formula at the channel's
 measured C/N0 with B_n = ``pll_bw_hz`` and the period's T; with "loop" the tracking loop passes the
-thermal phase-error variance it measures on the noise of its own 1-ms Costas outputs
-(``differenced_phase_variance_rad2``: first differences, blind to the receiver oscillator's phase
-noise, which is common to all channels and not a property of the channel's signal); with
+thermal phase-error variance of the threshold's loop (B_n = ``pll_bw_hz``, T = 1 ms) measured on the
+noise of its own 1-ms Costas outputs (``differenced_phase_variance_rad2``: first differences, blind
+to the receiver oscillator's phase noise, which is common to all channels and not a property of the
+channel's signal; like for like with the threshold, so it is crossed at 35 dB-Hz); with
 "loop-total" the total variance of its 20-ms discriminator outputs
 (``measured_loop_phase_variance_rad2``, which includes that oscillator noise: on IQ with a TCXO it
 exceeds the threshold on clean signals, docs/fusion.md).
@@ -113,7 +114,10 @@ def differenced_phase_variance_rad2(
     A phase that wanders slowly against the outputs' rate (receiver oscillator phase noise, the
     loop's own corrections, dynamics) hardly enters the differences: a phase random walk of variance
     q per second adds q·T_d/3 to σ²_n (3.3e-4 rad² for the synthesized TCXO, q = 0.98 rad²/s, at
-    1 ms; σ²_n is 0.18 rad² at 35 dB-Hz). The static phase error is not counted."""
+    1 ms; σ²_n is 0.18 rad² at 35 dB-Hz). The static phase error is not counted. Costas phases are
+    known modulo π, so the differences are folded into [−π/2, π/2): σ²_n reads within 3 % of the
+    formula from 35 dB-Hz up and saturates below (0.69× the formula at 32 dB-Hz, at most π²/12,
+    the uniform distribution's variance, for no signal)."""
     x = np.asarray(phase_diffs_rad, dtype=float)
     if x.size < 2:
         return float("nan")
@@ -144,8 +148,8 @@ class VectorConfig(BaseModel):
     threshold_integration_s: float = Field(1e-3, gt=0.0, le=0.1)  # T of the exclusion threshold
     exclusion_cn0_dbhz: float = Field(35.0, ge=0.0, le=60.0)
     # the tracking loop's phase-error variance: "cn0" = the thermal-jitter formula at the channel's
-    # measured C/N0; "loop" = measured on the noise of the channel's 1-ms Costas outputs
-    # (``differenced_phase_variance_rad2``, blind to the receiver oscillator's common phase noise);
+    # measured C/N0; "loop" = the same loop's jitter measured on the noise of the channel's 1-ms Costas
+    # outputs (``differenced_phase_variance_rad2``, blind to the receiver oscillator's phase noise);
     # "loop-total" = the total variance of its 20-ms Costas outputs
     # (``measured_loop_phase_variance_rad2``; on IQ it is dominated by the synthesized TCXO's phase
     # noise and excludes every channel even on a clean signal, docs/fusion.md)

@@ -136,6 +136,7 @@ class VectorReceiver:
         self._n_phase = max(2, int(round(vcfg.phase_variance_window_s / self.period_s)))
         self._n_diffs = max(2, int(round(vcfg.phase_variance_window_s / _PROMPT_S)))
         self._loop_bw_hz = scalar.cfg.tracking.pll_bw_narrow_hz  # the channel PLL after bit sync
+        self._ref_bw_hz = vcfg.pll_bw_hz  # the exclusion threshold's reference loop
         self._phase_source = vcfg.phase_variance_source
 
     # ---------------------------------------------------------------- public
@@ -349,14 +350,16 @@ class VectorReceiver:
         vc.last_phase = float(ph[-1])
 
     def _phase_var(self, vc: VectorChannel, t_int_s: float) -> float | None:
-        """The channel PLL's phase-error variance measured on its discriminator outputs over the
-        last ``phase_variance_window_s`` (B_n = tracking.pll_bw_narrow_hz): "loop" from the noise of
-        the 1-ms Costas phases (``vector.differenced_phase_variance_rad2``), "loop-total" from the
-        20-ms outputs of the loop (``vector.measured_loop_phase_variance_rad2``); None until the
-        window is full (the tracker then uses C/N0)."""
+        """The phase-error variance measured on the channel's discriminator outputs over the last
+        ``phase_variance_window_s``: "loop" = the thermal jitter of the threshold's reference loop
+        (B_n = vector.pll_bw_hz, 1-ms updates) on this signal, from the noise of the 1-ms Costas
+        phases (``vector.differenced_phase_variance_rad2``); "loop-total" = the total variance of the
+        channel PLL (B_n = tracking.pll_bw_narrow_hz) from its 20-ms outputs
+        (``vector.measured_loop_phase_variance_rad2``). None until the window is full (the tracker
+        then uses C/N0)."""
         if self._phase_source == "loop" and len(vc.phase_diffs) >= self._n_diffs:
             return differenced_phase_variance_rad2(
-                np.fromiter(vc.phase_diffs, float), self._loop_bw_hz, _PROMPT_S
+                np.fromiter(vc.phase_diffs, float), self._ref_bw_hz, _PROMPT_S
             )
         if self._phase_source == "loop-total" and len(vc.phase_errs) >= self._n_phase:
             return measured_loop_phase_variance_rad2(

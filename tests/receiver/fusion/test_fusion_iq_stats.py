@@ -155,8 +155,9 @@ def test_tc_position_nees_is_inside_the_95_percent_chi_square_bounds(kart_record
 def test_measured_phase_variance_is_thermal_and_keeps_every_clean_channel(kart_recording):
     """``loop`` source on the clean kart, at every block end from hand-over + 1 s: no vector channel
     excluded, each channel's measured variance within 25 % of (B_n/c)(1 + 1/(2Tc)) at its C/N0
-    (B_n = the channel PLL's 10 Hz, T = 1 ms), and the total variance of its 20-ms Costas outputs
-    (``loop-total``) at least 5 times larger (receiver oscillator phase noise, not the channel)."""
+    (B_n = vector.pll_bw_hz, 15 Hz, T = 1 ms: the threshold's loop), and the total variance of its
+    20-ms Costas outputs (``loop-total``, channel PLL B_n 10 Hz) at least 5 times larger (receiver
+    oscillator phase noise, not the channel)."""
     rows = []
 
     def grab(rx, t, _eps):
@@ -168,12 +169,12 @@ def test_measured_phase_variance_is_thermal_and_keeps_every_clean_channel(kart_r
                 continue
             ch = rx.scalar.channels[vc.index]
             total = measured_loop_phase_variance_rad2(np.fromiter(vc.phase_errs, float), 10.0, 0.02)
-            rows.append((ch.prn, v, float(pll_phase_variance_rad2(ch.cn0_dbhz, 10.0, 1e-3)), total,
+            rows.append((ch.prn, v, float(pll_phase_variance_rad2(ch.cn0_dbhz, 15.0, 1e-3)), total,
                          vc.cmd.excluded))
 
     cfg = ReceiverConfig(start="hot", fusion={"vector": {"phase_variance_source": "loop"}})
     rx = _replay(kart_recording, "utc", grab, cfg)
-    assert rx._loop_bw_hz == 10.0  # noqa: SLF001 - tracking.pll_bw_narrow_hz, the B_n used above
+    assert rx._loop_bw_hz == 10.0 and rx._ref_bw_hz == 15.0  # noqa: SLF001 - the B_n used above
     a = np.array(rows)
     assert len(np.unique(a[:, 0])) >= 6 and a.shape[0] >= 500
     assert not a[:, 4].any()

@@ -1,6 +1,7 @@
 """Vector tracking on IQ (``utc`` / ``utc-ms``): the NCO hand-over arithmetic, the frequency
 discriminator, and the kart scenario end to end (clean and with a wideband jammer)."""
 
+import collections
 import csv
 import json
 import math
@@ -16,7 +17,13 @@ from replaybench.core.records import Fix, IqBlock
 from replaybench.kernels import track_kernels as tk
 from replaybench.pipeline.run import load_run_file, run_spec
 from replaybench.receiver.config import ReceiverConfig
-from replaybench.receiver.fusion.vector import NcoCommand, build_utc
+from replaybench.receiver.fusion.vector import (
+    NcoCommand,
+    VectorConfig,
+    build_utc,
+    differenced_phase_variance_rad2,
+    pll_phase_variance_rad2,
+)
 from replaybench.receiver.fusion.vector_receiver import VectorChannel, VectorReceiver, carrier_error_hz
 from replaybench.receiver.registry import available_modes
 from replaybench.receiver.scalar import EpochOutput, ScalarReceiver
@@ -72,6 +79,39 @@ def test_commanded_nco_survives_the_kernel_loop_close():
     assert counts[0] >= 2 and np.isfinite(outs[0, 0, tk.O_DLL_ERR])  # loops closed at least once
     assert st[0, tk.S_CARR_FREQ] == pytest.approx(1234.5, abs=1e-9)
     assert st[0, tk.S_CODE_FREQ] == pytest.approx(cmd.code_freq_hz, abs=1e-6)
+
+
+def _prompts(rng, cn0_dbhz: float, n: int, walk_rad2ps: float = 0.0) -> np.ndarray:
+    """Kernel rows whose 1-ms prompts carry a unit carrier with ±1 data bits (20 ms), complex
+    white noise at ``cn0_dbhz`` (SNR T·c per component pair) and an optional phase random walk."""
+    c = 10.0 ** (cn0_dbhz / 10.0)
+    sigma = np.sqrt(1.0 / (2.0 * 1e-3 * c))
+    phase = np.cumsum(rng.normal(0.0, np.sqrt(walk_rad2ps * 1e-3), n)) + 0.3
+    bits = rng.choice([-1.0, 1.0], n // 20 + 1).repeat(20)[:n]
+    z = bits * np.exp(1j * phase) + sigma * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+    rows = np.zeros((n, tk.N_OUT))
+    rows[:, tk.O_PI], rows[:, tk.O_PQ] = z.real, z.imag
+    return rows
+
+
+def test_one_ms_costas_noise_gives_the_thermal_jitter_and_crosses_the_threshold_at_35_dbhz():
+    """``loop`` source on synthetic prompts (data bits, the synthesized TCXO's phase walk
+    q = 0.98 rad²/s): the measured variance of the 15-Hz, 1-ms reference loop is the thermal formula
+    within 5 % from 35 dB-Hz up, and it is above the 35 dB-Hz threshold below 34 dB-Hz."""
+    rng = np.random.default_rng(8)
+    threshold = VectorConfig().phase_variance_threshold_rad2()
+    measured = {}
+    for cn0 in (25.0, 30.0, 34.0, 35.0, 40.0, 45.0):
+        vc = VectorChannel(0, 0.0, phase_diffs=collections.deque(maxlen=100_000))
+        rows = _prompts(rng, cn0, 60_000, walk_rad2ps=0.98)
+        for k in range(0, rows.shape[0], 20):  # one grid step at a time, as in _residual
+            VectorReceiver._push_phase_diffs(vc, rows[k:k + 20])
+        assert len(vc.phase_diffs) == rows.shape[0] - 1
+        measured[cn0] = differenced_phase_variance_rad2(np.fromiter(vc.phase_diffs, float), 15.0, 1e-3)
+        if cn0 >= 35.0:
+            assert measured[cn0] == pytest.approx(float(pll_phase_variance_rad2(cn0, 15.0, 1e-3)), rel=0.05)
+    assert measured[34.0] > threshold > measured[35.0] * 0.9
+    assert measured[25.0] > measured[30.0] > measured[34.0] > threshold
 
 
 def test_period_must_match_the_coherent_integration():
