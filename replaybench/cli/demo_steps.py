@@ -79,6 +79,7 @@ def demo_store(out: Path) -> None:
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 JAM_START_S = 30.0
 JAMMING = [{"type": "wideband", "jn_db": 20.0, "bandwidth_hz": 2.0e6, "start_s": JAM_START_S}]
+KART_ALIGNED_S = 15.0
 
 
 @dataclass(frozen=True)
@@ -90,13 +91,17 @@ class DemoRun:
     impairments: tuple = ()
     start: str = "hot"
     cn0_mask_dbhz: float | None = None  # the scalar WLS mask (None: the receiver's default)
+    score_from_s: float | None = None  # start of the scored window (None: the whole run)
 
 
 DEMO_RUNS = (
     DemoRun("static clean", "demo-static.yaml", 60.0, ("scalar",), start="cold"),
     # the kart runs use the jamming ladder's receivers (scenarios/campaigns/jamming-ladder.yaml): WLS
     # mask at the 35 dB-Hz vector exclusion level, the jammer its "strong" level
-    DemoRun("kart clean", "open-sky-kart.yaml", 60.0, ("scalar", "tc", "utc-ms"), cn0_mask_dbhz=35.0),
+    # the clean kart is scored once the fusion filters run (10-s rest for the alignment, heading when
+    # it moves at ~14 s), as in scenarios/campaigns/fusion-must-show.yaml
+    DemoRun("kart clean", "open-sky-kart.yaml", 60.0, ("scalar", "tc", "utc-ms"), cn0_mask_dbhz=35.0,
+            score_from_s=KART_ALIGNED_S),
     DemoRun("kart jammed", "open-sky-kart.yaml", 60.0, ("scalar", "tc", "utc-ms"), tuple(JAMMING),
             cn0_mask_dbhz=35.0),
     DemoRun("urban clean", "urban-drive.yaml", 60.0, ("scalar", "tc-ms", "utc-ms")),
@@ -120,7 +125,7 @@ def demo_runs(out: Path, runs=DEMO_RUNS) -> list[tuple[str, str, dict, Path]]:
                     "impairments": list(run.impairments),
                     "receiver": {"mode": mode, "start": run.start, **pvt},
                     "name": f"{base.name}-{mode}",
-                    "score": {"window_s": [JAM_START_S, run.duration_s]} if run.impairments else {},
+                    "score": _score(run),
                 }
             )
             _step(f"{run.label}: {run.scenario} ({run.duration_s:g} s) through {mode}")
@@ -134,6 +139,14 @@ def demo_runs(out: Path, runs=DEMO_RUNS) -> list[tuple[str, str, dict, Path]]:
             )
             results.append((run.label, mode, m, res.files["report_html"]))
     return results
+
+
+def _score(run: DemoRun) -> dict:
+    if run.impairments:
+        return {"window_s": [JAM_START_S, run.duration_s]}
+    if run.score_from_s is not None:
+        return {"window_s": [run.score_from_s, run.duration_s]}
+    return {}
 
 
 def _f(v) -> str:
@@ -155,7 +168,8 @@ def print_table(results) -> None:
         )
     click.echo(
         f"(hot starts except the static run; jammed runs: wideband J/N 20 dB from {JAM_START_S:g} s, "
-        "scored over the jammed interval; 'after 1st' = availability from the first fix on, %)"
+        f"scored over the jammed interval; kart clean scored from {KART_ALIGNED_S:g} s, after the fusion "
+        "filters' alignment; 'after 1st' = availability from the first fix on, %)"
     )
 
 
