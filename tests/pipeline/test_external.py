@@ -225,17 +225,20 @@ def test_gnss_sdr_cold_start_on_synthesized_open_sky(tmp_path):
     sc = tmp_path / "s.yaml"
     sc.write_text(SCENARIO.format(name="gnss-sdr", duration=66, cn0=47,
                                   receiver="{mode: gnss-sdr, start: cold, elevation_mask_deg: 5}"))
-    res = run_spec(load_run_file(sc), tmp_path / "run", keep_recording=False)
-    m = res.metrics
-    print("gnss-sdr on synthesized open sky:", json.dumps({k: m[k] for k in (
-        "n_epochs", "n_scored", "hpe_p50_m", "hpe_p95_m", "hpe_max_m", "ttff_s", "availability_pct")}))
-    assert m["n_scored"] >= 10, m
-    # GNSS-SDR is not deterministic on identical input (docs/scoring.md): its HPE95 on synthesized
-    # static data has read 1.5-5.3 m over the recorded runs (5.33 m with HPE50 1.84 m on 23 fixes
-    # here once); the bounds catch an integration error (frames, time tags, units: tens of m and
-    # more), not the peer's own noise
-    assert m["hpe_p50_m"] <= 3.0, m
-    assert m["hpe_p95_m"] <= 8.0, m
+    # GNSS-SDR is not deterministic on identical input (docs/scoring.md; one run here read HPE95
+    # 5.33 m, HPE50 1.84 m on 23 fixes): as in tests/crosscheck/test_gnss_sdr_synth.py, a second run
+    # is taken only when the first misses, and both results are in the failure message
+    spec, runs = load_run_file(sc), []
+    for attempt in range(2):
+        run_dir = tmp_path / ("run" if attempt == 0 else f"run{attempt}")
+        m = run_spec(spec, run_dir, keep_recording=False).metrics
+        runs.append({k: m[k] for k in (
+            "n_epochs", "n_scored", "hpe_p50_m", "hpe_p95_m", "hpe_max_m", "ttff_s", "availability_pct")})
+        print("gnss-sdr on synthesized open sky:", json.dumps(runs[-1]))
+        assert m["n_scored"] >= 10, m
+        if m["hpe_p95_m"] <= 5.0:
+            break
+    assert m["hpe_p95_m"] <= 5.0 and m["hpe_p50_m"] <= 3.0, runs
     assert m["ttff_s"] < 60.0
-    assert (tmp_path / "run" / "report.html").exists()
-    assert os.path.getsize(tmp_path / "run" / "gnss-sdr" / "gnss-sdr.log") > 0
+    assert (run_dir / "report.html").exists()
+    assert os.path.getsize(run_dir / "gnss-sdr" / "gnss-sdr.log") > 0

@@ -41,7 +41,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from replaybench.core.constants import C_MPS, CA_CHIP_RATE_HZ, F_L1_HZ
+from replaybench.core.constants import C_MPS, CA_CHIP_RATE_HZ, CA_CODE_LENGTH, F_L1_HZ
 from replaybench.core.errors import ConfigError
 from replaybench.core.records import IqBlock, Observation
 from replaybench.kernels import track_kernels as tk
@@ -65,7 +65,7 @@ _LOG = logging.getLogger(__name__)
 _FAST_CN0_MS = 200  # prompts of the short C/N0 estimate [code periods]
 _FAST_CN0_EVERY = 5  # grid points between refreshes of the short C/N0 estimate (100 ms)
 _CODE_SIGN = -1.0  # kernel DLL output > 0: incoming code ahead of the replica (shorter range)
-_PROMPT_S = 1e-3  # one kernel row: one C/A code period
+_PROMPT_S = CA_CODE_LENGTH / CA_CHIP_RATE_HZ  # one kernel row: one C/A code period [s]
 
 
 def carrier_error_hz(prev_iq: tuple[float, float], cur_iq: tuple[float, float], gap_s: float) -> float:
